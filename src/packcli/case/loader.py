@@ -1,0 +1,344 @@
+"""Load and validate a case: a folder with ``case.toml`` plus the CSV tables it names.
+
+Everything is checked before anything is returned, so a command that gets a :class:`Case` can
+write its outputs knowing the input is sound. See ``docs/case-format.md`` for the format.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from ..errors import InputError
+from ..observables import DENSITY_TO_PF, OBSERVABLES
+from ..particles.psd import psd_from_spec
+from . import validate as v
+from .tables import read_moments_table, read_observations
+
+TOP_KEYS = {"case", "material", "powders", "mixtures", "measurements", "models", "experiments", "magnetic"}
+
+
+@dataclass
+class Powder:
+    name: str
+    psd: object  # a PSD from packcli.particles.psd
+    fit: object | None  # LogNormalFit when the PSD came from D-values
+    description: str = ""
+
+
+@dataclass
+class Mixture:
+    label: str
+    ratio: tuple[float, ...]
+    mass_fractions: dict[str, float]  # powder name -> fraction (sums to 1)
+
+    def fraction(self, powder: str) -> float:
+        return self.mass_fractions.get(powder, 0.0)
+
+
+@dataclass
+class DesmondConstants:
+    name: str
+    phi_star: float
+    c1: float
+    c2: float
+    delta_max: float
+    source: str
+
+
+@dataclass
+class TableModel:
+    name: str
+    file: Path
+    description: str
+    data: pd.DataFrame
+
+
+@dataclass
+class Case:
+    id: str
+    title: str
+    root: Path
+    file: Path
+    true_density: float
+    powders: dict[str, Powder]
+    mixtures: dict[str, Mixture]
+    measurements: pd.DataFrame
+    measurement_files: list[Path]
+    default_uncertainty: dict[str, float]
+    desmond_constants: dict[str, DesmondConstants] = field(default_factory=dict)
+    desmond_default: str | None = None
+    moments_table: pd.DataFrame | None = None
+    tables: dict[str, TableModel] = field(default_factory=dict)
+    experiments: dict = field(default_factory=dict)
+    magnetic: dict = field(default_factory=dict)
+
+    @property
+    def components(self) -> list[str]:
+        return list(self.powders)
+
+    def x_of(self, label: str) -> float:
+        """Mass fraction of the first component (the x axis of every mixture plot)."""
+        return self.mixtures[label].fraction(self.components[0])
+
+    def results_dir(self) -> Path:
+        return self.root / "results"
+
+
+def case_file_of(path: str | Path) -> Path:
+    p = Path(path)
+    if p.is_dir():
+        p = p / "case.toml"
+    if not p.exists():
+        raise InputError("case file not found (give a case folder or its case.toml)", file=str(p))
+    return p
+
+
+def load_case(path: str | Path, measurement_files: list[str | Path] | None = None) -> Case:
+    """Read and validate a case. ``measurement_files`` replaces the case's own list."""
+    file = case_file_of(path)
+    f = str(file)
+    try:
+        raw = tomllib.loads(file.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"is not valid TOML ({exc})", file=f) from None
+    except UnicodeDecodeError:
+        raise InputError("is not UTF-8 text", file=f) from None
+    root = file.parent
+    v.check_keys(raw, TOP_KEYS, file=f, field="")
+
+    meta = v.get_table(raw, "case", file=f, field="")
+    v.check_keys(meta, {"id", "title"}, file=f, field="case")
+    case_id = v.get_str(meta, "id", file=f, field="case", pattern=v.SLUG_RE)
+    title = v.get_str(meta, "title", file=f, field="case", default="")
+
+    material = v.get_table(raw, "material", file=f, field="")
+    v.check_keys(material, {"name", "true_density_g_cm3"}, file=f, field="material")
+    v.get_str(material, "name", file=f, field="material", default="")
+    true_density = v.get_positive(material, "true_density_g_cm3", file=f, field="material")
+    if true_density > 25:
+        raise InputError(f"{true_density:g} g/cm3 is denser than any material (osmium is 22.6)",
+                         file=f, field="material.true_density_g_cm3")
+
+    powders = _load_powders(raw, f, root)
+    mixtures = _load_mixtures(raw, f, powders)
+    # powders follow the component order, so the first component is every plot's x axis
+    powders = {c: powders[c] for c in next(iter(mixtures.values())).mass_fractions}
+
+    meas_tab = v.get_table(raw, "measurements", file=f, field="", default={})
+    v.check_keys(meas_tab, {"files", "default_uncertainty"}, file=f, field="measurements")
+    defaults = _load_default_uncertainty(meas_tab, f)
+    if measurement_files is None:
+        names = v.get(meas_tab, "files", file=f, field="measurements", default=[])
+        if not isinstance(names, list):
+            raise InputError("must be a list of file names", file=f, field="measurements.files")
+        files = []
+        for i, n in enumerate(names):
+            if not isinstance(n, str):
+                raise InputError(f"must be a string (got {n!r})", file=f, field=f"measurements.files[{i}]")
+            v.check_text(n, file=f, field=f"measurements.files[{i}]")
+            files.append(root / n)
+    else:
+        files = [Path(p) for p in measurement_files]
+    measurements = _load_measurements(files, mixtures, defaults, true_density)
+
+    case = Case(case_id, title, root, file, true_density, powders, mixtures, measurements, files, defaults)
+    _load_models(raw, f, root, case)
+    case.experiments = _load_experiments(raw, f)
+    case.magnetic = _load_magnetic(raw, f, mixtures)
+    return case
+
+
+def _load_powders(raw, f, root) -> dict[str, Powder]:
+    tab = v.get_table(raw, "powders", file=f, field="")
+    if not tab:
+        raise InputError("needs at least one powder", file=f, field="powders")
+    out = {}
+    for name, spec in tab.items():
+        fld = f"powders.{name}"
+        v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
+        if not isinstance(spec, dict):
+            raise InputError("must be a table", file=f, field=fld)
+        v.check_keys(spec, {"description", "psd"}, file=f, field=fld)
+        desc = v.get_str(spec, "description", file=f, field=fld, default="")
+        psd_spec = v.get_table(spec, "psd", file=f, field=fld)
+        kind = psd_spec.get("kind")
+        allowed = {"kind", "basis"} | {
+            "d-values": {k for k in psd_spec if k.startswith("d") and k.endswith("_um")},
+            "lognormal": {"median_um", "sigma"},
+            "monodisperse": {"diameter_um"},
+            "table": {"file"},
+        }.get(kind, set())
+        v.check_keys(psd_spec, allowed, file=f, field=f"{fld}.psd")
+        psd, fit = psd_from_spec(psd_spec, file=f, field=f"{fld}.psd", base_dir=root)
+        out[name] = Powder(name, psd, fit, desc)
+    return out
+
+
+def _load_mixtures(raw, f, powders) -> dict[str, Mixture]:
+    tab = v.get_table(raw, "mixtures", file=f, field="")
+    v.check_keys(tab, {"basis", "components", "ratios"}, file=f, field="mixtures")
+    v.get_choice(tab, "basis", ("mass",), file=f, field="mixtures", default="mass")
+    comps = v.get(tab, "components", file=f, field="mixtures")
+    if not isinstance(comps, list) or not comps:
+        raise InputError("must be a non-empty list of powder names", file=f, field="mixtures.components")
+    for i, c in enumerate(comps):
+        if c not in powders:
+            raise InputError(f"{c!r} is not a powder of this case (powders: {', '.join(powders)})",
+                             file=f, field=f"mixtures.components[{i}]")
+    if len(set(comps)) != len(comps):
+        raise InputError("lists a powder twice", file=f, field="mixtures.components")
+    if set(comps) != set(powders):
+        raise InputError("must list every powder of the case", file=f, field="mixtures.components")
+    ratios = v.get_table(tab, "ratios", file=f, field="mixtures")
+    if not ratios:
+        raise InputError("needs at least one mixture", file=f, field="mixtures.ratios")
+    out = {}
+    for label, ratio in ratios.items():
+        fld = f'mixtures.ratios."{label}"'
+        v.check_text(label, file=f, field=fld, pattern=v.LABEL_RE)
+        if not isinstance(ratio, list) or len(ratio) != len(comps):
+            raise InputError(f"must be a list of {len(comps)} numbers, one per component ({', '.join(comps)})",
+                             file=f, field=fld)
+        r = tuple(v.as_number(x, file=f, field=f"{fld}[{i}]") for i, x in enumerate(ratio))
+        if any(x < 0 for x in r):
+            raise InputError("mass ratios must not be negative", file=f, field=fld)
+        total = sum(r)
+        if total <= 0:
+            raise InputError("mass ratios are all zero", file=f, field=fld)
+        out[label] = Mixture(label, r, {c: x / total for c, x in zip(comps, r)})
+    return out
+
+
+def _load_default_uncertainty(meas_tab, f) -> dict[str, float]:
+    tab = v.get_table(meas_tab, "default_uncertainty", file=f, field="measurements", default={})
+    out = {}
+    for obs, val in tab.items():
+        fld = f"measurements.default_uncertainty.{obs}"
+        if obs not in OBSERVABLES:
+            raise InputError(f"unknown observable {obs!r} (known: {', '.join(OBSERVABLES)})", file=f, field=fld)
+        x = v.as_number(val, file=f, field=fld)
+        if x <= 0:
+            raise InputError(f"must be positive (got {x:g})", file=f, field=fld)
+        out[obs] = x
+    return out
+
+
+def _load_measurements(files, mixtures, defaults, true_density) -> pd.DataFrame:
+    frames = []
+    for p in files:
+        df = read_observations(Path(p), mixtures)
+        df["file"] = str(p)
+        frames.append(df)
+    cols = ["mixture", "observable", "value", "uncertainty", "source", "line", "file", "converted_from"]
+    if not frames:
+        return pd.DataFrame(columns=cols)
+    df = pd.concat(frames, ignore_index=True)
+    # fill default uncertainties; an observation without one and without a default is an error
+    for i, row in df.iterrows():
+        if math.isnan(row.uncertainty):
+            if row.observable not in defaults:
+                raise InputError(f"line {row.line}: column uncertainty: empty, and the case sets no "
+                                 f"measurements.default_uncertainty.{row.observable}", file=row.file)
+            df.at[i, "uncertainty"] = defaults[row.observable]
+    # densities become packing fractions through the true density
+    df["converted_from"] = ""
+    for dens, pf in DENSITY_TO_PF.items():
+        m = df.observable == dens
+        df.loc[m, "value"] = df.loc[m, "value"] / true_density
+        df.loc[m, "uncertainty"] = df.loc[m, "uncertainty"] / true_density
+        df.loc[m, "converted_from"] = dens
+        df.loc[m, "observable"] = pf
+        bad = df[m & (df.value > 1.0)]
+        if len(bad):
+            r = bad.iloc[0]
+            raise InputError(f"line {r.line}: column value: {dens} / true density = {r.value:.3f} > 1",
+                             file=r.file)
+    dup = df.duplicated(["mixture", "observable"], keep="first")
+    if dup.any():
+        r = df[dup].iloc[0]
+        raise InputError(f"line {r.line}: {r.observable} for mixture {r.mixture} is given twice "
+                         f"(a density and a packing fraction count as the same observation)", file=r.file)
+    return df[cols]
+
+
+def _load_models(raw, f, root, case: Case):
+    models = v.get_table(raw, "models", file=f, field="", default={})
+    v.check_keys(models, {"desmond", "tables"}, file=f, field="models")
+    if "desmond" in models:
+        d = v.get_table(models, "desmond", file=f, field="models")
+        v.check_keys(d, {"constants", "moments_table", "constant_sets"}, file=f, field="models.desmond")
+        sets = v.get_table(d, "constant_sets", file=f, field="models.desmond")
+        for name, cs in sets.items():
+            fld = f"models.desmond.constant_sets.{name}"
+            v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
+            if not isinstance(cs, dict):
+                raise InputError("must be a table", file=f, field=fld)
+            v.check_keys(cs, {"phi_star", "c1", "c2", "delta_max", "source"}, file=f, field=fld)
+            case.desmond_constants[name] = DesmondConstants(
+                name,
+                v.get_number(cs, "phi_star", file=f, field=fld, lo=0.0, hi=1.0),
+                v.get_number(cs, "c1", file=f, field=fld),
+                v.get_number(cs, "c2", file=f, field=fld),
+                v.get_positive(cs, "delta_max", file=f, field=fld),
+                v.get_str(cs, "source", file=f, field=fld, default=""),
+            )
+        default = v.get_str(d, "constants", file=f, field="models.desmond", default=None)
+        if default is not None and default not in case.desmond_constants:
+            raise InputError(f"no constant set {default!r} (sets: {', '.join(case.desmond_constants)})",
+                             file=f, field="models.desmond.constants")
+        case.desmond_default = default or next(iter(case.desmond_constants), None)
+        mt = v.get_str(d, "moments_table", file=f, field="models.desmond", default=None)
+        if mt is not None:
+            case.moments_table = read_moments_table(root / mt, case.mixtures)
+    tables = v.get_table(models, "tables", file=f, field="models", default={})
+    for name, spec in tables.items():
+        fld = f"models.tables.{name}"
+        v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
+        if not isinstance(spec, dict):
+            raise InputError("must be a table", file=f, field=fld)
+        v.check_keys(spec, {"file", "description"}, file=f, field=fld)
+        path = root / v.get_str(spec, "file", file=f, field=fld)
+        data = read_observations(path, case.mixtures)
+        case.tables[name] = TableModel(name, path, v.get_str(spec, "description", file=f, field=fld, default=""),
+                                       data)
+
+
+def _load_experiments(raw, f) -> dict:
+    tab = v.get_table(raw, "experiments", file=f, field="", default={})
+    out = {}
+    for name, spec in tab.items():
+        fld = f"experiments.{name}"
+        v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
+        if not isinstance(spec, dict):
+            raise InputError("must be a table", file=f, field=fld)
+        out[name] = {k: v.get_number(spec, k, file=f, field=fld) for k in spec}
+    rep = out.get("repose")
+    if rep is not None:
+        for k in ("orifice_diameter_mm", "tip_height_mm"):
+            if k in rep and rep[k] <= 0:
+                raise InputError(f"must be positive (got {rep[k]:g})", file=f, field=f"experiments.repose.{k}")
+        if "cone_angle_deg" in rep and not 0 < rep["cone_angle_deg"] < 180:
+            raise InputError("must be between 0 and 180", file=f, field="experiments.repose.cone_angle_deg")
+    return out
+
+
+def _load_magnetic(raw, f, mixtures) -> dict:
+    tab = v.get_table(raw, "magnetic", file=f, field="", default={})
+    v.check_keys(tab, {"reference_mixture", "target_mixture", "claimed_coercivity_change_percent",
+                       "claimed_magnetisation_change_percent"}, file=f, field="magnetic")
+    out = {}
+    for k in ("reference_mixture", "target_mixture"):
+        if k in tab:
+            lab = v.get_str(tab, k, file=f, field="magnetic")
+            if lab not in mixtures:
+                raise InputError(f"{lab!r} is not a mixture of this case", file=f, field=f"magnetic.{k}")
+            out[k] = lab
+    for k in ("claimed_coercivity_change_percent", "claimed_magnetisation_change_percent"):
+        if k in tab:
+            out[k] = v.get_number(tab, k, file=f, field="magnetic")
+    return out

@@ -1,0 +1,124 @@
+"""Hold model predictions against measurements: residuals, z-scores, flags and metrics.
+
+Conventions (also in the README): residual = measured - predicted, so a positive residual or
+bias means the model predicts too low; z = residual / sigma of the measurement; a point is
+flagged when |z| > 2 or the model is used outside its range. Metrics of packing fractions are in
+percentage points, angles in degrees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .errors import InputError
+from .observables import OBSERVABLES, display
+
+Z_FLAG = 2.0
+
+
+@dataclass
+class Comparison:
+    points: pd.DataFrame  # one row per (model, mixture, observable)
+    metrics: dict  # model -> observable -> metric -> value
+    models: list[str]
+    case_id: str
+
+
+def compare(case, models) -> Comparison:
+    """Compare every model with the case's measurements."""
+    meas = case.measurements
+    if meas.empty:
+        raise InputError("the case has no measurements to compare with (measurements.files is empty)",
+                         file=str(case.file), field="measurements.files")
+    frames = []
+    for model in models:
+        pred = model.predict(case)
+        if pred.empty:
+            continue
+        pts = meas.merge(pred[["mixture", "observable", "value", "in_range", "note"]],
+                         on=["mixture", "observable"], suffixes=("_measured", "_predicted"))
+        pts = pts.rename(columns={"value_measured": "measured", "value_predicted": "predicted",
+                                  "uncertainty": "sigma"})
+        pts.insert(0, "model", model.name)
+        frames.append(pts)
+    if not frames or all(f.empty for f in frames):
+        names = ", ".join(m.name for m in models)
+        raise InputError(f"no model prediction matches a measured (mixture, observable) for {names}",
+                         field="--model")
+    pts = pd.concat(frames, ignore_index=True)
+    pts["x"] = [case.x_of(m) for m in pts.mixture]
+    pts["residual"] = pts.measured - pts.predicted
+    pts["z"] = pts.residual / pts.sigma
+    pts["flag"] = [_flag(z, ok) for z, ok in zip(pts.z, pts.in_range)]
+    order = {lab: i for i, lab in enumerate(case.mixtures)}
+    pts["_o"] = pts.mixture.map(order)
+    pts = pts.sort_values(["model", "observable", "_o"], kind="stable").drop(columns="_o")
+    pts = pts[["model", "mixture", "x", "observable", "measured", "sigma", "predicted", "residual", "z",
+               "in_range", "flag", "note", "source", "converted_from"]].reset_index(drop=True)
+    model_names = list(dict.fromkeys(m.name for m in models))
+    return Comparison(pts, {m: metrics_of(pts[pts.model == m]) for m in model_names}, model_names, case.id)
+
+
+def _flag(z: float, in_range: bool) -> str:
+    flags = []
+    if abs(z) > Z_FLAG:
+        flags.append(f"|z|>{Z_FLAG:g}")
+    if not in_range:
+        flags.append("out-of-range")
+    return " ".join(flags)
+
+
+def metrics_of(points: pd.DataFrame) -> dict:
+    """Per-observable error metrics of one model's points (display units)."""
+    out = {}
+    for obs, g in points.groupby("observable", sort=False):
+        scale, unit = display(obs)
+        r = g.residual.to_numpy() * scale
+        m = {
+            "n": int(len(g)),
+            "unit": "percentage points" if unit == "%" else unit,
+            "rmse": float(np.sqrt(np.mean(r**2))),
+            "mae": float(np.mean(np.abs(r))),
+            "bias": float(np.mean(r)),  # mean(measured - predicted): > 0 means the model is too low
+            "max_abs_residual": float(np.max(np.abs(r))),
+            "chi2_per_point": float(np.mean(g.z.to_numpy() ** 2)),
+            "n_flagged": int((g.flag != "").sum()),
+            "n_out_of_range": int((~g.in_range.astype(bool)).sum()),
+        }
+        if OBSERVABLES[obs].is_packing_fraction and len(g) > 1:
+            m["optimum_measured"] = str(g.loc[g.measured.idxmax(), "mixture"])
+            m["optimum_predicted"] = str(g.loc[g.predicted.idxmax(), "mixture"])
+            m["max_measured"] = float(g.measured.max() * scale)
+            m["max_predicted"] = float(g.predicted.max() * scale)
+        out[str(obs)] = m
+    return out
+
+
+def format_table(c: Comparison) -> str:
+    """The per-point table and the metrics, as plain text for a terminal."""
+    lines = []
+    for model in c.models:
+        g = c.points[c.points.model == model]
+        lines.append(f"model {model}")
+        lines.append(f"  {'mixture':<8} {'observable':<11} {'measured':>16} {'predicted':>10} "
+                     f"{'residual':>9} {'z':>7}  flag")
+        for r in g.itertuples():
+            s, unit = display(r.observable)
+            u = "%" if unit == "%" else ""
+            meas = f"{r.measured * s:.2f} ± {r.sigma * s:.2f}{u}"
+            lines.append(f"  {r.mixture:<8} {r.observable:<11} {meas:>16} {r.predicted * s:>10.2f} "
+                         f"{r.residual * s:>+9.2f} {r.z:>+7.1f}  {r.flag}")
+        for obs, m in c.metrics[model].items():
+            unit = "pt" if m["unit"] == "percentage points" else m["unit"]
+            line = (f"  {obs}: RMSE {m['rmse']:.2f} {unit}, MAE {m['mae']:.2f}, bias {m['bias']:+.2f}, "
+                    f"max|res| {m['max_abs_residual']:.2f}, chi2/N {m['chi2_per_point']:.1f}, n {m['n']}")
+            if "optimum_measured" in m:
+                line += f"; optimum measured {m['optimum_measured']}, predicted {m['optimum_predicted']}"
+            lines.append(line)
+            if m["n_out_of_range"]:
+                lines.append(f"  {obs}: {m['n_out_of_range']} of {m['n']} predictions outside the model's range")
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"

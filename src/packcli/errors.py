@@ -1,0 +1,38 @@
+"""The library's own exceptions. The CLI turns each into one line on stderr and exit status 2
+(input) or 1 (everything else); nothing below the CLI prints or exits."""
+
+from __future__ import annotations
+
+
+class PackcliError(Exception):
+    """Base of every error packcli raises on purpose."""
+
+    exit_code = 1
+
+
+class InputError(PackcliError):
+    """Bad user input: a case file, a measurement file, a model name or an option value.
+
+    Carries the file and the field so the message can point at the exact place to fix.
+    """
+
+    exit_code = 2
+
+    def __init__(self, message: str, *, file: str | None = None, field: str | None = None):
+        self.file = str(file) if file is not None else None
+        self.field = field
+        self.detail = message
+        where = ": ".join(p for p in (self.file, field) if p)
+        super().__init__(f"{where}: {message}" if where else message)
+
+
+class SetupError(PackcliError):
+    """The environment cannot run what was asked (e.g. the LIGGGHTS binary is missing)."""
+
+
+class CalculationFailed(PackcliError):
+    """An external calculation ran but did not produce a usable result."""
+
+
+class ReadError(PackcliError):
+    """An output file (dump, log) could not be read: truncated, garbled or missing."""

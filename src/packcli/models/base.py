@@ -1,0 +1,19 @@
+"""What every model gives: a table of predictions, one row per (mixture, observable).
+
+Columns: ``mixture``, ``observable``, ``value`` and ``in_range`` (False where the model is used
+outside the range it was fitted or derived for), plus ``note``. Models never see measurements.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+PREDICTION_COLUMNS = ["mixture", "observable", "value", "in_range", "note"]
+
+
+def predictions(records) -> pd.DataFrame:
+    df = pd.DataFrame.from_records(records)
+    for c, default in (("in_range", True), ("note", "")):
+        if c not in df:
+            df[c] = default
+    return df[PREDICTION_COLUMNS + [c for c in df.columns if c not in PREDICTION_COLUMNS]]

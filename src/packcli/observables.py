@@ -1,0 +1,38 @@
+"""The observables packcli knows: what they measure, their unit, and how a density becomes a
+packing fraction (PF = density / true density of the material)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Observable:
+    name: str
+    unit: str
+    description: str
+    display_scale: float = 1.0  # factor for tables and plots (fractions shown in percent points)
+    display_unit: str = ""
+    is_packing_fraction: bool = False
+    lo: float = float("-inf")
+    hi: float = float("inf")
+
+
+OBSERVABLES = {
+    o.name: o
+    for o in (
+        Observable("tap_pf", "1", "tapped packing fraction", 100.0, "%", True, 0.0, 1.0),
+        Observable("bulk_pf", "1", "poured (bulk) packing fraction", 100.0, "%", True, 0.0, 1.0),
+        Observable("tap_density", "g/cm3", "tap density (converted to tap_pf)", 1.0, "g/cm3", False, 0.0, 30.0),
+        Observable("bulk_density", "g/cm3", "bulk density (converted to bulk_pf)", 1.0, "g/cm3", False, 0.0, 30.0),
+        Observable("repose_deg", "deg", "angle of repose", 1.0, "deg", False, 0.0, 90.0),
+    )
+}
+
+# density observables and the packing fraction they are converted to
+DENSITY_TO_PF = {"tap_density": "tap_pf", "bulk_density": "bulk_pf"}
+
+
+def display(obs: str) -> tuple[float, str]:
+    o = OBSERVABLES[obs]
+    return o.display_scale, o.display_unit

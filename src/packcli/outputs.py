@@ -1,0 +1,46 @@
+"""Write a comparison to disk: tidy CSV of the points, JSON of the metrics, one PNG figure per
+observable. Output folders are named by slugs, never by raw model specs (no colons or spaces)."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+from . import __version__
+from .fileio import write_text
+from .plots import comparison_figure, save
+
+
+def slug(text: str) -> str:
+    s = re.sub(r"[^a-z0-9._-]+", "-", text.lower()).strip("-")
+    return s[:80] or "x"
+
+
+def default_compare_dir(case, model_names) -> Path:
+    return case.results_dir() / ("compare-" + "+".join(slug(m) for m in model_names))
+
+
+def metrics_document(c, case) -> dict:
+    return {
+        "case": case.id,
+        "packcli_version": __version__,
+        "residual": "measured - predicted",
+        "measurement_files": [str(p) for p in case.measurement_files],
+        "models": c.metrics,
+    }
+
+
+def write_comparison(c, case, out_dir: Path, *, plot: bool = True) -> dict[str, Path]:
+    out_dir = Path(out_dir)
+    written = {}
+    written["points"] = write_text(out_dir / "points.csv", c.points.to_csv(index=False, float_format="%.6g"))
+    written["metrics"] = write_text(out_dir / "metrics.json",
+                                    json.dumps(metrics_document(c, case), indent=2) + "\n")
+    if plot:
+        first = case.components[0]
+        for obs in c.points.observable.unique():
+            fig = comparison_figure(c.points, obs, xlabel=f"{first} mass fraction",
+                                    title=f"{case.id}: {obs}")
+            written[f"figure_{obs}"] = save(fig, out_dir / f"{slug(obs)}.png")
+    return written
