@@ -13,12 +13,12 @@ import sys
 import click
 
 from . import __version__
-from .errors import PackcliError
+from .errors import PackcliError, one_line
 
 
 class PackcliClickError(click.ClickException):
     def __init__(self, exc: PackcliError):
-        super().__init__(str(exc))
+        super().__init__(one_line(str(exc)))
         self.exit_code = exc.exit_code
 
     def show(self, file=None):

@@ -23,7 +23,13 @@ class InputError(PackcliError):
         self.field = field
         self.detail = message
         where = ": ".join(p for p in (self.file, field) if p)
-        super().__init__(f"{where}: {message}" if where else message)
+        super().__init__(one_line(f"{where}: {message}" if where else message))
+
+
+def one_line(text: str) -> str:
+    """Escape control characters so an error message is always exactly one printable line,
+    whatever a bad input file put into the names it quotes."""
+    return "".join(c if c >= " " or c == "\t" else repr(c)[1:-1] for c in text)
 
 
 class SetupError(PackcliError):

@@ -166,7 +166,8 @@ def _load_powders(raw, f, root) -> dict[str, Powder]:
         v.check_keys(spec, {"description", "psd"}, file=f, field=fld)
         desc = v.get_str(spec, "description", file=f, field=fld, default="")
         psd_spec = v.get_table(spec, "psd", file=f, field=fld)
-        kind = psd_spec.get("kind")
+        kind = v.get_choice(psd_spec, "kind", ("d-values", "lognormal", "monodisperse", "table"),
+                            file=f, field=f"{fld}.psd")
         allowed = {"kind", "basis"} | {
             "d-values": {k for k in psd_spec if k.startswith("d") and k.endswith("_um")},
             "lognormal": {"median_um", "sigma"},

@@ -68,9 +68,12 @@ class DesmondModel:
             if lab not in rows:
                 continue
             r, delta, skew = rows[lab]
+            phi = desmond_packing_fraction(delta, skew, k.phi_star, k.c1, k.c2)
             ok = delta <= k.delta_max
-            recs.append(dict(mixture=lab, observable="tap_pf",
-                             value=desmond_packing_fraction(delta, skew, k.phi_star, k.c1, k.c2),
-                             in_range=ok, note="" if ok else f"delta {delta:.2f} > {k.delta_max:g}",
+            notes = [] if ok else [f"delta {delta:.2f} > {k.delta_max:g}"]
+            if not 0.0 < phi < 1.0:
+                ok = False
+                notes.append("unphysical PF")
+            recs.append(dict(mixture=lab, observable="tap_pf", value=phi, in_range=ok, note="; ".join(notes),
                              mean_radius_um=r, polydispersity=delta, skewness=skew))
         return predictions(recs)

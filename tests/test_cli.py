@@ -1,0 +1,132 @@
+"""Every command through click's CliRunner: output, files written, JSON, and the error paths."""
+
+import json
+
+import pytest
+
+from packcli.cli import main
+
+from conftest import DATA, PAPER_CASE
+
+
+def _commands(group, prefix=()):
+    import click
+
+    for name, cmd in group.commands.items():
+        yield prefix + (name,), cmd
+        if isinstance(cmd, click.Group):
+            yield from _commands(cmd, prefix + (name,))
+
+
+def test_every_command_has_help_text(runner):
+    names = []
+    for path, cmd in _commands(main):
+        assert cmd.help and len(cmd.help.strip()) > 20, path
+        res = runner.invoke(main, [*path, "--help"])
+        assert res.exit_code == 0, res.output
+        assert "Usage:" in res.output
+        names.append(path[0])
+    assert {"check", "psd", "compare", "magnetic"} <= set(names)
+
+
+def test_check_paper_case(runner):
+    res = runner.invoke(main, ["check", str(PAPER_CASE)])
+    assert res.exit_code == 0, res.output
+    assert "fe-amorphous-bimodal" in res.output and res.output.strip().endswith("ok")
+
+
+def test_check_json(runner):
+    res = runner.invoke(main, ["check", str(PAPER_CASE), "--json"])
+    info = json.loads(res.output)
+    assert info["mixtures"][0] == "8:0" and info["measurements"] == 11
+
+
+def test_psd_shows_ours_beside_table(runner):
+    res = runner.invoke(main, ["psd", str(PAPER_CASE)])
+    assert res.exit_code == 0, res.output
+    assert "table:" in res.output and "-0.0176" in res.output
+    js = json.loads(runner.invoke(main, ["psd", str(PAPER_CASE), "--json"]).output)
+    assert len(js["mixtures"]) == 9 and js["mixtures"][0]["table_polydispersity"] == 0.63
+
+
+def test_compare_writes_csv_json_png(runner, tmp_path):
+    out = tmp_path / "cmp"
+    res = runner.invoke(main, ["compare", str(PAPER_CASE), "--model", "table:desmond", "--model", "table:edem",
+                               "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "RMSE 7.70" in res.output and "RMSE 2.95" in res.output
+    assert "optimum measured 5:3, predicted 6:2" in res.output
+    import pandas as pd
+
+    pts = pd.read_csv(out / "points.csv")
+    assert set(pts.model) == {"table:desmond", "table:edem"}
+    assert {"mixture", "observable", "measured", "sigma", "predicted", "residual", "z", "flag"} <= set(pts.columns)
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["models"]["table:edem"]["tap_pf"]["optimum_predicted"] == "5:3"
+    png = (out / "tap_pf.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+    assert (out / "repose_deg.png").exists()
+    assert not list(out.glob(".*tmp*"))  # atomic writes leave no temporaries
+
+
+def test_compare_json_goes_to_stdout(runner, tmp_path):
+    res = runner.invoke(main, ["compare", str(PAPER_CASE), "--model", "desmond:moments=table", "--json",
+                               "--no-plot", "-o", str(tmp_path / "o")])
+    assert res.exit_code == 0
+    doc = json.loads(res.output)
+    assert doc["models"]["desmond:moments=table"]["tap_pf"]["n_out_of_range"] == 9
+    assert not (tmp_path / "o" / "tap_pf.png").exists()
+
+
+def test_compare_default_folder_is_slugged(runner, tmp_path):
+    import shutil
+
+    case = tmp_path / "case"
+    shutil.copytree(PAPER_CASE, case, ignore=shutil.ignore_patterns("results"))
+    res = runner.invoke(main, ["compare", str(case), "--model", "desmond:constants=dw2014", "--no-plot"])
+    assert res.exit_code == 0, res.output
+    outs = list((case / "results").iterdir())
+    assert [p.name for p in outs] == ["compare-desmond-constants-dw2014"]
+
+
+def test_compare_own_measurements(runner, tmp_path):
+    res = runner.invoke(main, ["compare", str(PAPER_CASE), "--measurements",
+                               str(PAPER_CASE / "table2_tap_density.csv"), "--model", "table:desmond",
+                               "--no-plot", "-o", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "RMSE 7.7" in res.output
+
+
+def test_magnetic_command(runner):
+    res = runner.invoke(main, ["magnetic", str(PAPER_CASE)])
+    assert res.exit_code == 0, res.output
+    assert "does NOT match" in res.output and "consistent" in res.output
+    js = json.loads(runner.invoke(main, ["magnetic", str(PAPER_CASE), "--json", "--model", "table:edem"]).output)
+    assert js["summary"]["source"] == "table:edem"
+
+
+@pytest.mark.parametrize("args, expect", [
+    (["compare", str(PAPER_CASE), "--model", "nosuch"], "--model: unknown model 'nosuch'"),
+    (["compare", str(PAPER_CASE), "--model", "table:nosuch"], "no tabulated model 'nosuch'"),
+    (["compare", str(PAPER_CASE), "--model", "desmond:moments=magic"], "moments must be one of"),
+    (["compare", str(PAPER_CASE), "--model", "desmond:colour=red"], "has no option 'colour'"),
+    (["compare", str(PAPER_CASE), "--model", "desmond:constants=nosuch"], "no Desmond constant set 'nosuch'"),
+    (["compare", "/nonexistent/case", "--model", "desmond"], "case file not found"),
+    (["magnetic", str(PAPER_CASE), "--reference", "9:9"], "--reference: '9:9' is not a mixture"),
+    (["check", str(DATA / "bad_cases" / "ratios_all_zero.toml")], "mass ratios are all zero"),
+])
+def test_error_paths_one_line_exit_2(runner, tmp_path, args, expect):
+    if args[0] == "compare":
+        args = args + ["-o", str(tmp_path / "out")]
+    res = runner.invoke(main, args)
+    assert res.exit_code == 2, (res.output, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ")
+    assert expect in lines[0]
+    assert "Traceback" not in res.stderr + res.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_missing_model_option_is_a_usage_error(runner):
+    res = runner.invoke(main, ["compare", str(PAPER_CASE)])
+    assert res.exit_code == 2 and "--model" in res.stderr

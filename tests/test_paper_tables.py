@@ -1,0 +1,88 @@
+"""The paper's own numbers: Table 2 from tap densities, Table 3 from eq. (1), the RMSE figures."""
+
+import pytest
+
+from packcli.case.loader import load_case
+from packcli.compare import compare
+from packcli.models.desmond import desmond_packing_fraction
+from packcli.models.registry import parse_model
+
+from conftest import PAPER_CASE
+
+# Table 2 PF column [%] and Table 3 PF column [%] of the paper, typed in again here on purpose
+TABLE2_PF = {"8:0": 72.02, "7:1": 72.61, "6:2": 73.47, "5:3": 73.86, "4:4": 73.47, "3:5": 72.04,
+             "2:6": 67.68, "1:7": 65.45, "0:8": 60.99}
+TABLE3_PF = {"8:0": 61.06, "7:1": 65.04, "6:2": 65.11, "5:3": 64.59, "4:4": 63.97, "3:5": 63.36,
+             "2:6": 62.77, "1:7": 62.20, "0:8": 61.66}
+
+
+def test_table2_pf_from_tap_density_within_rounding():
+    case = load_case(PAPER_CASE, [PAPER_CASE / "table2_tap_density.csv"])
+    pf = {r.mixture: 100 * r.value for r in case.measurements.itertuples()}
+    assert set(pf) == set(TABLE2_PF)
+    for mix, expected in TABLE2_PF.items():
+        # tap densities are printed to 0.01 g/cm3: 0.005/6.28 = 0.08 points of rounding
+        assert pf[mix] == pytest.approx(expected, abs=0.15), mix
+
+
+def test_measurements_file_matches_table2(paper_case):
+    m = paper_case.measurements
+    tap = {r.mixture: 100 * r.value for r in m[m.observable == "tap_pf"].itertuples()}
+    assert tap == pytest.approx(TABLE2_PF)
+
+
+def test_table3_reproduced_from_tabulated_moments(paper_case):
+    pred = parse_model("desmond:moments=table").predict(paper_case)
+    got = {r.mixture: 100 * r.value for r in pred.itertuples()}
+    for mix, expected in TABLE3_PF.items():
+        assert got[mix] == pytest.approx(expected, abs=0.05), mix
+
+
+def test_desmond_monodisperse_limit_is_phi_star():
+    assert desmond_packing_fraction(0.0, 5.0, 0.634, 0.0658, 0.0857) == 0.634
+
+
+def test_desmond_table3_rmse_and_optimum(paper_case):
+    for spec in ("table:desmond", "desmond:moments=table"):
+        c = compare(paper_case, [parse_model(spec)])
+        m = c.metrics[spec]["tap_pf"]
+        assert m["rmse"] == pytest.approx(7.7, abs=0.05)
+        assert m["optimum_measured"] == "5:3"
+        assert m["optimum_predicted"] == "6:2"
+
+
+def test_edem_table4_rmse_and_optimum(paper_case):
+    c = compare(paper_case, [parse_model("table:edem")])
+    m = c.metrics["table:edem"]["tap_pf"]
+    assert m["rmse"] == pytest.approx(2.95, abs=0.03)
+    assert m["optimum_predicted"] == "5:3" == m["optimum_measured"]
+    # the EDEM repose angles were fitted to the measured ones: both within 1 sigma
+    rep = c.points[(c.points.model == "table:edem") & (c.points.observable == "repose_deg")]
+    assert len(rep) == 2 and (rep.z.abs() < 1.0).all()
+
+
+def test_desmond_flags_every_paper_point_outside_its_range(paper_case):
+    # Table 3's delta is 0.63-1.22, Desmond & Weeks fitted delta <~ 0.4
+    c = compare(paper_case, [parse_model("desmond:moments=table")])
+    assert (~c.points.in_range).all()
+    assert c.points.flag.str.contains("out-of-range").all()
+
+
+def test_psd_route_gives_right_skewed_mixtures(paper_case):
+    # a bimodal mixture by mass is dominated in number by fines with a coarse tail: S >> 0,
+    # unlike the paper's Table 3 (|S| < 0.02). Skewness grows as coarse particles are added.
+    pred = parse_model("desmond").predict(paper_case)
+    s = dict(zip(pred.mixture, pred.skewness))
+    assert s["8:0"] > 2 and s["5:3"] > s["7:1"] > s["8:0"]
+    # pure S is a single log-normal: S = (e^s2 + 2) sqrt(e^s2 - 1)
+    sig = paper_case.powders["S"].psd.sigma
+    import math
+    assert s["8:0"] == pytest.approx((math.exp(sig**2) + 2) * math.sqrt(math.expm1(sig**2)))
+
+
+def test_residual_sign_and_z(paper_case):
+    c = compare(paper_case, [parse_model("table:desmond")])
+    r = c.points.set_index("mixture").loc["8:0"]
+    assert r.residual == pytest.approx(0.7202 - 0.6106)
+    assert r.z == pytest.approx((0.7202 - 0.6106) / 0.005)
+    assert "|z|>2" in r.flag
