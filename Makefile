@@ -16,7 +16,7 @@ install-test:
 demo: install
 	packcli check $(CASE)
 	packcli psd $(CASE)
-	packcli compare $(CASE) --model desmond:moments=table --model desmond --model table:edem -o $(OUT)
+	packcli compare $(CASE) --model desmond:moments=table --model desmond --model lpm --model cpm --model cpm:classes=8 --model table:edem -o $(OUT)
 	packcli magnetic $(CASE)
 
 test: install-test

@@ -38,7 +38,7 @@ def compare(case, models) -> Comparison:
         pred = model.predict(case)
         if pred.empty:
             continue
-        pts = meas.merge(pred[["mixture", "observable", "value", "in_range", "note"]],
+        pts = meas.merge(pred[["mixture", "observable", "value", "in_range", "anchored", "note"]],
                          on=["mixture", "observable"], suffixes=("_measured", "_predicted"))
         pts = pts.rename(columns={"value_measured": "measured", "value_predicted": "predicted",
                                   "uncertainty": "sigma"})
@@ -52,18 +52,20 @@ def compare(case, models) -> Comparison:
     pts["x"] = [case.x_of(m) for m in pts.mixture]
     pts["residual"] = pts.measured - pts.predicted
     pts["z"] = pts.residual / pts.sigma
-    pts["flag"] = [_flag(z, ok) for z, ok in zip(pts.z, pts.in_range)]
+    pts["flag"] = [_flag(z, ok, a) for z, ok, a in zip(pts.z, pts.in_range, pts.anchored)]
     order = {lab: i for i, lab in enumerate(case.mixtures)}
+    morder = {m.name: i for i, m in enumerate(models)}
     pts["_o"] = pts.mixture.map(order)
-    pts = pts.sort_values(["model", "observable", "_o"], kind="stable").drop(columns="_o")
+    pts["_m"] = pts.model.map(morder)
+    pts = pts.sort_values(["_m", "observable", "_o"], kind="stable").drop(columns=["_o", "_m"])
     pts = pts[["model", "mixture", "x", "observable", "measured", "sigma", "predicted", "residual", "z",
-               "in_range", "flag", "note", "source", "converted_from"]].reset_index(drop=True)
+               "in_range", "anchored", "flag", "note", "source", "converted_from"]].reset_index(drop=True)
     model_names = list(dict.fromkeys(m.name for m in models))
     return Comparison(pts, {m: metrics_of(pts[pts.model == m]) for m in model_names}, model_names, case.id)
 
 
-def _flag(z: float, in_range: bool) -> str:
-    flags = []
+def _flag(z: float, in_range: bool, anchored: bool = False) -> str:
+    flags = ["anchor"] if anchored else []
     if abs(z) > Z_FLAG:
         flags.append(f"|z|>{Z_FLAG:g}")
     if not in_range:
@@ -85,9 +87,14 @@ def metrics_of(points: pd.DataFrame) -> dict:
             "bias": float(np.mean(r)),  # mean(measured - predicted): > 0 means the model is too low
             "max_abs_residual": float(np.max(np.abs(r))),
             "chi2_per_point": float(np.mean(g.z.to_numpy() ** 2)),
-            "n_flagged": int((g.flag != "").sum()),
+            "n_flagged": int(((g.z.abs() > Z_FLAG) | ~g.in_range.astype(bool)).sum()),
             "n_out_of_range": int((~g.in_range.astype(bool)).sum()),
+            "n_anchored": int(g.anchored.astype(bool).sum()),
         }
+        free = ~g.anchored.astype(bool).to_numpy()
+        if m["n_anchored"] and free.any():
+            # anchored points reproduce model inputs by construction: the honest error excludes them
+            m["rmse_excluding_anchored"] = float(np.sqrt(np.mean(r[free] ** 2)))
         if OBSERVABLES[obs].is_packing_fraction and len(g) > 1:
             m["optimum_measured"] = str(g.loc[g.measured.idxmax(), "mixture"])
             m["optimum_predicted"] = str(g.loc[g.predicted.idxmax(), "mixture"])
@@ -118,6 +125,9 @@ def format_table(c: Comparison) -> str:
             if "optimum_measured" in m:
                 line += f"; optimum measured {m['optimum_measured']}, predicted {m['optimum_predicted']}"
             lines.append(line)
+            if m["n_anchored"]:
+                lines.append(f"  {obs}: {m['n_anchored']} point(s) anchored (model inputs); RMSE of the other "
+                             f"{m['n'] - m['n_anchored']}: {m.get('rmse_excluding_anchored', float('nan')):.2f} {unit}")
             if m["n_out_of_range"]:
                 lines.append(f"  {obs}: {m['n_out_of_range']} of {m['n']} predictions outside the model's range")
         lines.append("")

@@ -16,7 +16,7 @@ MARKERS = "osD^v<>p*h"
 def comparison_figure(points, observable: str, *, xlabel: str, title: str = ""):
     """Measured points with error bars and one line per model; residual panel below."""
     scale, unit = display(observable)
-    fig, (ax, axr) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True,
+    fig, (ax, axr) = plt.subplots(2, 1, figsize=(9.5, 6.5), sharex=True,
                                   gridspec_kw={"height_ratios": [3, 1.4]})
     pts = points[points.observable == observable]
     meas = pts.drop_duplicates("mixture").sort_values("x")
@@ -33,12 +33,16 @@ def comparison_figure(points, observable: str, *, xlabel: str, title: str = ""):
         axr.plot(g.x, g.residual * scale, marker=mk, ls="-", color=line.get_color())
     axr.fill_between(meas.x, -meas.sigma * scale, meas.sigma * scale, color="0.85", label="±1σ")
     axr.axhline(0, color="k", lw=0.8)
+    if OBSERVABLES[observable].is_packing_fraction:
+        # a packing fraction outside 0..1 is off the physical scale: clip the view, not the data
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(max(lo, 0.0), min(hi, 1.0 * scale))
     u = f" [{unit}]" if unit else ""
     ax.set_ylabel(f"{OBSERVABLES[observable].description}{u}")
     axr.set_ylabel(f"measured − model{u}")
     axr.set_xlabel(xlabel)
-    ax.legend(fontsize=8, loc="best")
-    axr.legend(fontsize=8, loc="best")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    axr.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(alpha=0.3)
     axr.grid(alpha=0.3)
     if title:

@@ -273,3 +273,29 @@ def psd_from_spec(spec: dict, *, file: str, field: str, base_dir=None):
 
     path = get_str(spec, "file", file=file, field=field)
     return read_psd_table(path, basis, base_dir=base_dir, file=file, field=f"{field}.file"), None
+
+
+def characteristic_diameter(psd, fit=None) -> float:
+    """The one diameter that stands for a powder in a one-class packing model: the volume
+    median D50, as measured where the case gave it, else from the PSD."""
+    if fit is not None and 0.5 in fit.d_values:
+        return fit.d_values[0.5]
+    return psd.d_value(0.5, "volume")
+
+
+def size_classes(psd, k: int, lo: float = 0.05, hi: float = 0.95):
+    """Split a PSD into ``k`` classes of equal volume between the volume quantiles ``lo`` and
+    ``hi`` (the tails beyond are truncated and their volume shared out). Each class is
+    represented by its own volume median. Returns (diameters_um, volume_fractions)."""
+    if k < 1:
+        raise ValueError("need at least one class")
+    edges = np.linspace(lo, hi, k + 1)
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    d = np.array([psd.d_value(float(p), "volume") for p in mids])
+    return d, np.full(k, 1.0 / k)
+
+
+def sauter_mean_diameter(psds, mass_fractions) -> float:
+    """d32 = <D^3>/<D^2> (number moments) of a mixture: the surface-volume mean diameter that
+    packed-bed correlations use."""
+    return mixture_number_moment(psds, mass_fractions, 3) / mixture_number_moment(psds, mass_fractions, 2)
