@@ -49,7 +49,9 @@ def case_argument(f):
 
 
 def _dump(obj):
-    click.echo(json.dumps(obj, indent=2, default=float))
+    from .fileio import dumps
+
+    click.echo(dumps(obj), nl=False)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -174,6 +176,148 @@ def magnetic(case, reference, target, model_spec, measurement_files, as_json):
     if "coercivity_claim" in summary:
         click.echo(f"{summary['reference']} -> {summary['target']}: coercivity {summary['coercivity_claim']}")
         click.echo(f"{summary['reference']} -> {summary['target']}: magnetisation {summary['magnetisation_claim']}")
+
+
+# ---------------------------------------------------------------- DEM
+EXPERIMENT = click.Choice(["fill", "tap", "repose"])
+RESOLUTION = click.Choice(["quick", "default", "fine"])
+
+
+class Progress:
+    """One status line on stderr while LIGGGHTS runs; silent when not a TTY or with --quiet."""
+
+    def __init__(self, quiet: bool):
+        self.on = not quiet and sys.stderr.isatty()
+        self.prefix = ""
+
+    def stage(self, run_id, stage, step, ke):
+        if self.on:
+            click.echo(f"\r{self.prefix}{run_id[:40]:<40} {stage:<8} step {step:>9} KE {ke:.2e} J   ", err=True, nl=False)
+
+    def run_done(self, rendered, st, done, total):
+        if self.on:
+            click.echo(f"\r[{done}/{total}] {rendered.run_id[:40]:<40} {st.status}{' (cached)' if st.cached else ''}"
+                       + " " * 20, err=True)
+
+    def close(self):
+        if self.on:
+            click.echo("", err=True)
+
+
+def _status_line(st) -> str:
+    line = f"{st.run_id}: {st.status}"
+    if st.failure:
+        line += f" ({st.failure}: {st.message})"
+    elif st.message:
+        line += f" ({st.message})"
+    if st.cached:
+        line += " [cached]"
+    return line
+
+
+@main.command()
+@case_argument
+@click.option("--experiment", type=EXPERIMENT, required=True, help="fill, tap or repose.")
+@click.option("--mixture", required=True, help="A mixture label of the case, e.g. 5:3.")
+@click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Run folder to create.")
+@click.option("--resolution", type=RESOLUTION, default="default", show_default=True)
+@click.option("--seed", type=click.IntRange(1, 10000), default=1, show_default=True)
+@click.option("--mpi", type=click.IntRange(1, 64), default=1, show_default=True, help="MPI ranks the deck is split for.")
+@handle_errors
+def render(case, experiment, mixture, out_dir, resolution, seed, mpi):
+    """Render one LIGGGHTS run (deck, meshes, meta.json) into a folder, and print its DEM scaling."""
+    from .workflows import run_render
+
+    rendered, out = run_render(case, experiment, mixture, out_dir, resolution=resolution, seed=seed, mpi=mpi)
+    for line in rendered.meta["scaling"]:
+        click.echo(line)
+    click.echo(f"wrote {out} ({', '.join(sorted(rendered.files))})")
+
+
+@main.command()
+@click.argument("folder", type=click.Path(file_okay=False))
+@click.option("--timeout", "timeout_s", type=float, default=3600.0, show_default=True, help="Wall-clock limit, s.")
+@click.option("--mpi", type=click.IntRange(1, 64), default=None, help="MPI ranks (default: as rendered).")
+@click.option("--force", is_flag=True, help="Run again even if the folder holds a finished run.")
+@click.option("--quiet", is_flag=True, help="No progress line.")
+@json_option
+@handle_errors
+def run(folder, timeout_s, mpi, force, quiet, as_json):
+    """Run a rendered folder with LIGGGHTS; writes status.json (and result.json). Exit 1 if it failed."""
+    from .workflows import run_run
+
+    prog = Progress(quiet)
+    st = run_run(folder, timeout_s=timeout_s, mpi=mpi, force=force, on_progress=prog.stage)
+    prog.close()
+    if as_json:
+        click.echo(st.to_json(), nl=False)
+    else:
+        click.echo(_status_line(st))
+        for k, v in st.result.items():
+            if isinstance(v, float):
+                click.echo(f"  {k}: {v:.4g}")
+    if not st.ok:
+        sys.exit(1)
+
+
+@main.command()
+@click.argument("folder", type=click.Path(file_okay=False))
+@json_option
+@handle_errors
+def analyse(folder, as_json):
+    """Analyse a run folder's dumps: packing fractions (bulk and core), compaction curve, repose."""
+    from .workflows import run_analyse
+
+    meta, res = run_analyse(folder)
+    if as_json:
+        _dump(res)
+        return
+    click.echo(f"{meta['experiment']} of {meta['mixture']} ({meta['run_id']})")
+    for k, v in res.items():
+        if isinstance(v, float):
+            click.echo(f"  {k}: {v:.4g}")
+        elif isinstance(v, int):
+            click.echo(f"  {k}: {v}")
+
+
+@main.command()
+@case_argument
+@click.option("--experiments", default="tap,repose", show_default=True, help="Comma-separated: fill, tap, repose.")
+@click.option("--mixtures", default=None, help="Comma-separated mixture labels (default: all; repose: where measured).")
+@click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True, help="Runs at once.")
+@click.option("--mpi", type=click.IntRange(1, 64), default=1, show_default=True, help="MPI ranks per run.")
+@click.option("--resolution", type=RESOLUTION, default="default", show_default=True)
+@click.option("--replicates", type=click.IntRange(1, 100), default=None, help="Seeds per point (default: by resolution).")
+@click.option("--force", is_flag=True, help="Rerun finished runs.")
+@click.option("--timeout", "timeout_s", type=float, default=3600.0, show_default=True, help="Wall-clock limit per run, s.")
+@click.option("--quiet", is_flag=True, help="No progress lines.")
+@json_option
+@handle_errors
+def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force, timeout_s, quiet, as_json):
+    """Render, run (cached) and analyse DEM runs over the case's mixtures; writes results.csv that
+    `packcli compare CASE --model dem` reads."""
+    from .workflows import run_sweep
+
+    exps = [e.strip() for e in experiments.split(",") if e.strip()]
+    mixes = [m.strip() for m in mixtures.split(",") if m.strip()] if mixtures else None
+    prog = Progress(quiet)
+    c, res = run_sweep(case, exps, mixes, resolution=resolution, replicates=replicates, jobs=jobs, mpi=mpi,
+                       force=force, timeout_s=timeout_s, on_event=prog.run_done)
+    prog.close()
+    if as_json:
+        _dump({"folder": str(res.folder), "results": res.results.to_dict(orient="records"),
+               "failed": [{"run_id": r.run_id, "failure": r.failure, "message": r.message} for r in res.failed]})
+    else:
+        click.echo(f"{len(res.runs)} runs ({sum(r.cached for r in res.runs)} cached), {len(res.failed)} failed; "
+                   f"results in {res.folder}")
+        for r in res.results.itertuples():
+            if r.observable in ("bulk_pf", "tap_pf", "repose_deg", "hausner_ratio"):
+                sem = "" if r.sem != r.sem else f" ± {r.sem:.4f}"
+                click.echo(f"  {r.mixture:<6} {r.observable:<14} {r.value:.4f}{sem}  (n={r.n})")
+        for r in res.failed:
+            click.echo(f"  FAILED {_status_line(r)}")
+    if res.failed and len(res.failed) == len(res.runs):
+        sys.exit(1)
 
 
 if __name__ == "__main__":  # pragma: no cover

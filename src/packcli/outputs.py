@@ -8,7 +8,7 @@ import re
 from pathlib import Path
 
 from . import __version__
-from .fileio import write_text
+from .fileio import dumps, write_text
 from .plots import comparison_figure, save
 
 
@@ -35,8 +35,7 @@ def write_comparison(c, case, out_dir: Path, *, plot: bool = True) -> dict[str, 
     out_dir = Path(out_dir)
     written = {}
     written["points"] = write_text(out_dir / "points.csv", c.points.to_csv(index=False, float_format="%.6g"))
-    written["metrics"] = write_text(out_dir / "metrics.json",
-                                    json.dumps(metrics_document(c, case), indent=2) + "\n")
+    written["metrics"] = write_text(out_dir / "metrics.json", dumps(metrics_document(c, case)))
     if plot:
         first = case.components[0]
         for obs in c.points.observable.unique():

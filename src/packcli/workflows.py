@@ -61,3 +61,77 @@ def run_magnetic(case_path, *, reference=None, target=None, model_spec=None, mea
                                             t["mr_change_percent"]),
         )
     return case, rows, summary
+
+
+# ---------------------------------------------------------------- DEM
+def run_render(case_path, experiment, mixture, out_dir, *, resolution="default", seed=1, mpi=1):
+    """Render one run into ``out_dir`` (created; must be empty)."""
+    from .dem.profile import Profile
+    from .dem.render import render
+    from .dem.setup import build_setup
+    from .fileio import atomic_path
+
+    case = load_case(case_path)
+    setup = build_setup(case, mixture, experiment, resolution=resolution, seed=seed, mpi=mpi)
+    try:
+        version = Profile.from_env(mpi).version()
+    except Exception:
+        version = "unknown"
+    rendered = render(setup, version)
+    out = Path(out_dir)
+    if out.exists() and any(out.iterdir()):
+        raise InputError("folder exists and is not empty", file=str(out), field="-o")
+    for name, content in rendered.files.items():
+        with atomic_path(out / name) as tmp:
+            tmp.write_bytes(content)
+    return rendered, out
+
+
+def _meta_of(folder):
+    import json
+
+    p = Path(folder) / "meta.json"
+    if not p.exists():
+        raise InputError("not a rendered run folder (no meta.json; see packcli render)", file=str(folder))
+    try:
+        return json.loads(p.read_text())
+    except ValueError:
+        raise InputError("meta.json is not valid JSON", file=str(p)) from None
+
+
+def run_run(folder, *, timeout_s=3600.0, mpi=None, force=False, on_progress=None):
+    """Run a rendered folder in place; record status.json (and result.json when it finished)."""
+    from .dem.experiments import read_results
+    from .dem.profile import Profile
+    from .dem.runner import STATUS_FILE, collect, explode_limit_of, load_status, run_in_folder
+    from .fileio import write_text
+
+    folder = Path(folder)
+    meta = _meta_of(folder)
+    old = load_status(folder)
+    if old is not None and not force and old.status == "finished":
+        old.cached = True
+        return old
+    profile = Profile.from_env(mpi if mpi is not None else meta.get("mpi", 1))
+    limit = explode_limit_of(meta["geometry"], meta["estimated_particles"], meta["mean_particle_mass"])
+    st = run_in_folder(folder, meta["run_id"], profile=profile, timeout_s=timeout_s, explode_limit=limit,
+                       on_progress=on_progress)
+    st = collect(st, folder, meta, read_results)
+    write_text(folder / STATUS_FILE, st.to_json())
+    return st
+
+
+def run_analyse(folder):
+    from .dem.experiments import read_results
+
+    meta = _meta_of(folder)
+    return meta, read_results(Path(folder), meta)
+
+
+def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
+              force=False, timeout_s=3600.0, on_event=None):
+    from .dem import sweep
+
+    case = load_case(case_path)
+    return case, sweep.run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
+                                 mpi=mpi, force=force, timeout_s=timeout_s, on_event=on_event)

@@ -19,7 +19,7 @@ from ..particles.psd import psd_from_spec
 from . import validate as v
 from .tables import read_moments_table, read_observations
 
-TOP_KEYS = {"case", "material", "powders", "mixtures", "measurements", "models", "experiments", "magnetic"}
+TOP_KEYS = {"case", "material", "powders", "mixtures", "measurements", "models", "experiments", "magnetic", "dem"}
 
 
 @dataclass
@@ -76,6 +76,7 @@ class Case:
     tables: dict[str, TableModel] = field(default_factory=dict)
     experiments: dict = field(default_factory=dict)
     magnetic: dict = field(default_factory=dict)
+    dem: object = None  # packcli.dem.settings.DemSettings
 
     @property
     def components(self) -> list[str]:
@@ -150,6 +151,9 @@ def load_case(path: str | Path, measurement_files: list[str | Path] | None = Non
     _load_models(raw, f, root, case)
     case.experiments = _load_experiments(raw, f)
     case.magnetic = _load_magnetic(raw, f, mixtures)
+    from ..dem.settings import parse_dem
+
+    case.dem = parse_dem(raw.get("dem", {}), file=f)
     return case
 
 

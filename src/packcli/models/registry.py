@@ -6,6 +6,7 @@
     lpm                          Yu-Standish linear packing model, anchored to the pure powders
     cpm:K=9                      de Larrard's compressible packing model, compaction index 9
     table:edem                   the case's tabulated model "edem"
+    dem                          the case's DEM sweep (packcli sweep), resolution=, pf=bulk|core
 
 Any model takes ``wall_mm=D``: the Benyahia-O'Neill container wall correction for a cylinder of
 diameter D mm. Option values are checked against each option's type before use.
@@ -17,6 +18,7 @@ import re
 
 from ..errors import InputError
 from .cpm import CPMModel
+from .dem import DemModel
 from .desmond import DesmondModel
 from .lpm import LPMModel
 from .tabulated import TableModel
@@ -25,7 +27,7 @@ from .wall import WallCorrected
 _KEY = re.compile(r"^[A-Za-z_]+$")
 _VALUE = re.compile(r"^[A-Za-z0-9_./+-]+$")
 
-MODELS = {"desmond": DesmondModel, "lpm": LPMModel, "cpm": CPMModel}
+MODELS = {"desmond": DesmondModel, "lpm": LPMModel, "cpm": CPMModel, "dem": DemModel}
 
 
 def model_names() -> list[str]:

@@ -1,0 +1,176 @@
+"""Render a run to plain data: the files to create (deck, STL meshes, metadata) and the content
+hash that names the run folder. Jinja2 with StrictUndefined (a missing value is an error, never
+empty text) and a ``finalize`` that lets only finite numbers and allow-listed tokens into a deck:
+LIGGGHTS has a ``shell`` command, so no free string may ever reach it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import jinja2
+import markupsafe
+
+from .. import __version__
+from ..errors import InputError, PackcliError
+from ..fileio import dumps
+from .setup import INSERT_VOLUME_FRACTION, RunSetup
+
+TEMPLATES = {"fill": "cylinder_fill.lmp.j2", "tap": "tap_settling.lmp.j2", "repose": "repose_funnel.lmp.j2"}
+# tokens our own code renders: model keywords, file names, identifiers (no spaces, quotes, ;, $, newlines)
+_TOKEN = re.compile(r"^[A-Za-z0-9_.:/+-]+( [A-Za-z0-9_.:/+-]+)*$")
+# primes > 10000 for LIGGGHTS random seeds (it requires primes)
+_PRIMES = [15485863, 15485867, 32452843, 32452867, 49979687, 49979693, 67867967, 67867979, 86028121,
+           86028157, 104395301, 104395303, 122949823, 122949829, 141650939, 141650963, 160481183,
+           160481219, 179424673, 179424691]
+
+
+class DeckRenderError(PackcliError):
+    """A value that may not go into a deck reached the renderer (a packcli bug, not user input)."""
+
+
+def _finalize(value):
+    if isinstance(value, jinja2.Undefined):
+        str(value)  # StrictUndefined raises here: a missing value never renders as empty text
+    if isinstance(value, markupsafe.Markup):
+        return value  # the output of one of our own macros, whose values were finalized already
+    if isinstance(value, bool):
+        raise DeckRenderError(f"boolean {value!r} rendered into a deck")
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise DeckRenderError(f"non-finite number {value!r} rendered into a deck")
+        return f"{value:.10g}"
+    if isinstance(value, str):
+        if value and not _TOKEN.match(value):
+            raise DeckRenderError(f"string {value!r} is not an allow-listed deck token")
+        return value
+    raise DeckRenderError(f"{type(value).__name__} rendered into a deck")
+
+
+def templates_dir() -> Path:
+    return Path(str(resources.files("packcli.templates")))
+
+
+def environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(templates_dir())),
+        undefined=jinja2.StrictUndefined,
+        finalize=_finalize,
+        # autoescape only so that macro output arrives as Markup (trusted template text); no value
+        # that passes _finalize contains a character HTML escaping would change
+        autoescape=True,
+        keep_trailing_newline=True,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+
+
+def contact_effects(contact: dict) -> list[str]:
+    """The contact-model effects that are switched on (only those appear in the model line)."""
+    on = []
+    if contact["cohesion_energy_density"] > 0 or contact["wall_cohesion_energy_density"] > 0:
+        on.append("cohesion")
+    if contact["rolling_friction"] > 0 or contact["wall_rolling_friction"] > 0:
+        on.append("rolling_resistance")
+    return on
+
+
+def contact_line(effects: list[str]) -> str:
+    """``model hertz tangential history [cohesion sjkr] [rolling_friction cdt]``: all on the
+    compiled fast path of LIGGGHTS 3.8 (shared/liggghts-notes.md); epsd2 rolling and sjkr2 are
+    not, and cost 9-23 % more for the same physics."""
+    parts = ["model hertz tangential history"]
+    if "cohesion" in effects:
+        parts.append("cohesion sjkr")
+    if "rolling_resistance" in effects:
+        parts.append("rolling_friction cdt")
+    return " ".join(parts)
+
+
+@dataclass
+class RenderedRun:
+    """A run as plain data: file name -> content, plus the metadata and the hash of both."""
+
+    setup: RunSetup
+    files: dict[str, bytes]
+    meta: dict
+    run_id: str = ""
+    digest: str = ""
+    extra: dict = field(default_factory=dict)
+
+
+def _pair_matrix(n_types: int, wall_type: int):
+    def pair_matrix(pp: float, pw: float):
+        vals = []
+        for i in range(1, n_types + 1):
+            for j in range(1, n_types + 1):
+                vals.append(pw if (i == wall_type or j == wall_type) else pp)
+        return vals
+    return pair_matrix
+
+
+def slug(text: str) -> str:
+    return re.sub(r"[^a-z0-9._-]+", "-", text.lower()).strip("-") or "x"
+
+
+def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline") -> RenderedRun:
+    effects = contact_effects(setup.contact)
+    ctx = setup.as_context()
+    ctx.update(
+        g=setup.geometry, p=setup.protocol, contact=setup.contact,
+        mixture_slug=slug(setup.mixture), packcli_version=__version__,
+        skin=0.5 * setup.d_min, thermo_every=setup.chunk_steps,
+        check_fraction_r=min(0.5, 1.2 * setup.timestep["fraction_of_rayleigh"] + 0.01),
+        check_fraction_h=min(0.5, 1.2 * setup.timestep["fraction_of_hertz"] + 0.01),
+        lost="ignore" if setup.experiment == "repose" else "error",
+        contact_line=contact_line(effects),
+        effect_fragments=[f"fragments/{e}.lmp.j2" for e in effects],
+        pair_matrix=_pair_matrix(setup.n_types, setup.wall_type),
+        primes=_PRIMES, seed_dist=_PRIMES[(setup.seed * 2) % len(_PRIMES)],
+        seed_ins=_PRIMES[(setup.seed * 2 + 1) % len(_PRIMES)],
+        insert_fraction=INSERT_VOLUME_FRACTION,
+        total_mass_fraction=sum(c.mass_fraction for c in setup.classes),
+        ke_gate_per_particle=setup.settle_ke_ratio * setup.mean_particle_mass * 9.81 * setup.mean_diameter,
+    )
+    if len(setup.classes) > len(_PRIMES):
+        raise InputError(f"at most {len(_PRIMES)} particle classes per run", field="--resolution")
+    files: dict[str, bytes] = {}
+    if setup.experiment == "repose":
+        from .funnel import funnel_stl
+
+        files.update(funnel_stl(setup))
+        ctx["mesh_files"] = sorted(files)
+    try:
+        deck = environment().get_template(TEMPLATES[setup.experiment]).render(**ctx)
+    except jinja2.UndefinedError as exc:
+        raise DeckRenderError(f"template {TEMPLATES[setup.experiment]}: {exc}") from None
+    files["in.deck"] = deck.encode()
+    meta = {
+        "experiment": setup.experiment, "mixture": setup.mixture, "resolution": setup.resolution,
+        "seed": setup.seed, "model": model_name, "effects": effects, "contact_line": contact_line(effects),
+        "liggghts_version": liggghts_version, "packcli_version": __version__,
+        "classes": [dict(powder=c.powder, atom_type=c.atom_type, diameter_m=c.diameter_m,
+                         mass_fraction=c.mass_fraction) for c in setup.classes],
+        "contact": setup.contact, "dt": setup.dt, "timestep": setup.timestep, "geometry": setup.geometry,
+        "protocol": setup.protocol, "estimated_particles": setup.estimated_particles,
+        "chunk_steps": setup.chunk_steps, "max_chunks": setup.max_chunks, "mpi": setup.mpi,
+        "mean_particle_mass": setup.mean_particle_mass, "settle_ke_ratio": setup.settle_ke_ratio,
+        "scaling": setup.scaling_lines(),
+    }
+    h = hashlib.sha256()
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + files[name] + b"\0")
+    h.update(liggghts_version.encode())
+    digest = h.hexdigest()
+    run_id = f"{setup.experiment}-{slug(setup.mixture)}-s{setup.seed}-{digest[:12]}"
+    meta["run_id"], meta["digest"] = run_id, digest
+    files["meta.json"] = dumps(meta).encode()
+    return RenderedRun(setup, files, meta, run_id, digest)

@@ -1,0 +1,256 @@
+"""Run one rendered deck with the real LIGGGHTS binary, in its own folder, and record what
+happened (ASE's write_input / execute / read_results, pyiron's explicit status).
+
+* The folder is named by the content hash of the run (deck, meshes, LIGGGHTS version); a run
+  that finished is not run again unless ``force``.
+* The run happens in ``.<run_id>.partial`` and is renamed into place only when ``status.json``
+  is written, so a killed sweep never leaves a half-written run that looks finished.
+* Status classes: ``finished``; ``not_settled`` (the settle gate never closed within the time
+  cap: a result state, not a number); ``failed`` with a failure class — ``binary_missing``,
+  ``crashed`` (non-zero exit, signal or an ``ERROR`` line), ``lost_atoms``, ``exploded`` (NaN
+  or runaway kinetic energy), ``timeout`` (wall clock; the whole process group is killed),
+  ``truncated_dump`` (output unreadable), ``no_flow`` (a funnel that arched over).
+  Only ``finished`` runs give numbers.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..errors import PackcliError, ReadError, SetupError
+from ..fileio import dumps, write_text
+from .profile import Profile
+
+STATUS_FILE = "status.json"
+RESULT_FILE = "result.json"
+# statuses that depend on the machine, not on the run: tried again next time
+RETRY = {"binary_missing", "timeout", "interrupted"}
+_CHUNK = re.compile(r"^PACKCLI chunk (\S+) (\d+) (\S+) (\d+)", re.M)
+_MARK = re.compile(r"^PACKCLI (settled|not_settled) (\S+) (\d+) (\S+)", re.M)
+
+
+@dataclass
+class RunStatus:
+    run_id: str
+    status: str  # finished | not_settled | failed
+    failure: str | None = None
+    message: str = ""
+    returncode: int | None = None
+    wall_time_s: float = 0.0
+    cached: bool = False
+    stages_settled: list = field(default_factory=list)
+    stages_not_settled: list = field(default_factory=list)
+    whitelist_warnings: list = field(default_factory=list)
+    log_tail: list = field(default_factory=list)
+    result: dict = field(default_factory=dict)
+    folder: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "finished"
+
+    def to_json(self) -> str:
+        return dumps(asdict(self))
+
+
+def load_status(folder: Path) -> RunStatus | None:
+    p = Path(folder) / STATUS_FILE
+    if not p.exists():
+        return None
+    try:
+        d = json.loads(p.read_text())
+        return RunStatus(**d)
+    except (ValueError, TypeError):
+        return None
+
+
+def _tail(text: str, n: int = 25) -> list[str]:
+    return text.splitlines()[-n:]
+
+
+def classify(stdout: str, returncode: int | None, explode_limit: float) -> tuple[str, str | None, str]:
+    """(status, failure, message) from what LIGGGHTS printed and its exit code."""
+    err = re.search(r"^ERROR.*$", stdout, re.M)
+    if err and "Lost atoms" in err.group(0):
+        return "failed", "lost_atoms", err.group(0)
+    for m in _CHUNK.finditer(stdout):
+        ke = m.group(3).lower()
+        if "nan" in ke or "inf" in ke:
+            return "failed", "exploded", f"kinetic energy {m.group(3)} in stage {m.group(1)} at step {m.group(2)}"
+        try:
+            if float(ke) > explode_limit:
+                return "failed", "exploded", (f"kinetic energy {float(ke):.3g} J in stage {m.group(1)} exceeds "
+                                              f"{explode_limit:.3g} J (more than the bed's potential energy)")
+        except ValueError:
+            pass
+    if re.search(r"^\s*\d+\s+\d+\s+(-?nan|inf)", stdout, re.M | re.I):
+        return "failed", "exploded", "NaN in the thermo output"
+    if err:
+        return "failed", "crashed", err.group(0)
+    if returncode is None:
+        return "failed", "timeout", "killed on the wall-clock limit"
+    if returncode < 0:
+        return "failed", "crashed", f"killed by signal {signal.Signals(-returncode).name}"
+    if returncode != 0:
+        return "failed", "crashed", f"exit status {returncode}"
+    if "PACKCLI done" not in stdout:
+        return "failed", "crashed", "the deck did not reach its end"
+    if _MARK.search(stdout) and any(m.group(1) == "not_settled" for m in _MARK.finditer(stdout)):
+        stages = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "not_settled"]
+        return "not_settled", None, f"did not settle within the time cap: {', '.join(stages)}"
+    return "finished", None, ""
+
+
+def _kill_group(proc: subprocess.Popen):
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except ProcessLookupError:
+        return
+    try:
+        proc.wait(timeout=3)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: float, explode_limit: float,
+                  on_progress=None) -> RunStatus:
+    """Run ``in.deck`` in ``folder`` (which already holds every input file) and classify."""
+    folder = Path(folder)
+    st = RunStatus(run_id, "failed", folder=str(folder))
+    t0 = time.monotonic()
+    try:
+        argv = profile.argv()
+    except SetupError as exc:
+        st.failure, st.message = "binary_missing", str(exc)
+        return st
+    out_path = folder / "stdout.txt"
+    with open(out_path, "wb") as out:
+        try:
+            proc = subprocess.Popen(argv, cwd=folder, stdout=out, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, env=profile.env(), start_new_session=True)
+        except OSError as exc:
+            st.failure, st.message = "binary_missing", f"cannot start {argv[0]}: {exc}"
+            return st
+        rc = None
+        seen = 0
+        try:
+            while True:
+                try:
+                    rc = proc.wait(timeout=0.25)
+                    break
+                except subprocess.TimeoutExpired:
+                    pass
+                if time.monotonic() - t0 > timeout_s:
+                    _kill_group(proc)
+                    rc = None
+                    break
+                if on_progress is not None:
+                    seen = _report_progress(out_path, seen, run_id, on_progress)
+        except BaseException:
+            _kill_group(proc)  # Ctrl-C or a killed sweep: never leave LIGGGHTS running
+            raise
+    stdout = out_path.read_text(errors="replace")
+    st.returncode = rc
+    st.status, st.failure, st.message = classify(stdout, rc, explode_limit)
+    if st.failure == "timeout":
+        st.message = f"killed after {timeout_s:g} s of wall-clock time (the whole process group)"
+    st.stages_settled = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "settled"]
+    st.stages_not_settled = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "not_settled"]
+    st.whitelist_warnings = sorted(set(re.findall(r"^.*not located in any whitelist.*$", stdout, re.M)))
+    st.log_tail = _tail(stdout)
+    st.wall_time_s = time.monotonic() - t0
+    return st
+
+
+def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
+    """Read a finished run's results; an unreadable output or a physical no-result (no flow)
+    turns the run into a failure with its class, never into a number."""
+    if st.status != "finished" or read_results is None:
+        return st
+    try:
+        st.result = read_results(Path(folder), meta)
+        write_text(Path(folder) / RESULT_FILE, dumps(st.result))
+    except ReadError as exc:
+        st.status, st.failure, st.message = "failed", "truncated_dump", str(exc)
+    except PackcliError as exc:  # a physical outcome reported by the analysis, e.g. no flow
+        st.status, st.failure, st.message = "failed", getattr(exc, "failure", "analysis_failed"), str(exc)
+        st.result = getattr(exc, "result", {}) or {}
+    return st
+
+
+def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: float = 3600.0,
+            force: bool = False, read_results=None, on_progress=None, explode_limit: float | None = None) -> RunStatus:
+    """Run ``rendered`` (a RenderedRun) under ``base`` and return its status (cached if done)."""
+    base = Path(base)
+    final = base / rendered.run_id
+    old = load_status(final)
+    if old is not None and not force and old.failure not in RETRY:
+        old.cached = True
+        old.folder = str(final)
+        return old
+    profile = profile or Profile.from_env(rendered.setup.mpi)
+    partial = base / f".{rendered.run_id}.partial"
+    if partial.exists():
+        shutil.rmtree(partial)
+    partial.mkdir(parents=True)
+    for name, content in rendered.files.items():
+        (partial / name).write_bytes(content)
+    if explode_limit is None:
+        explode_limit = _explode_limit(rendered.setup)
+    st = run_in_folder(partial, rendered.run_id, profile=profile, timeout_s=timeout_s, explode_limit=explode_limit,
+                       on_progress=on_progress)
+    st = collect(st, partial, rendered.meta, read_results)
+    return _finish(st, partial, final)
+
+
+def _finish(st: RunStatus, partial: Path, final: Path) -> RunStatus:
+    st.folder = str(final)
+    write_text(partial / STATUS_FILE, st.to_json())
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(partial, final)
+    return st
+
+
+def _explode_limit(setup) -> float:
+    return explode_limit_of(setup.geometry, setup.estimated_particles, setup.mean_particle_mass)
+
+
+def explode_limit_of(geometry: dict, particles: int, mean_mass: float) -> float:
+    """Kinetic energy no granular bed here can reach: 100 x the potential energy of all its
+    particles lifted through the whole box height."""
+    height = geometry.get("box_z_hi_m", 0.0) - geometry.get("box_z_lo_m", 0.0) or 1.0
+    return 100.0 * max(particles, 1) * 3 * mean_mass * 9.81 * height
+
+
+def _report_progress(out_path: Path, seen: int, run_id: str, on_progress) -> int:
+    try:
+        with open(out_path, "rb") as fh:
+            fh.seek(seen)
+            chunk = fh.read()
+    except OSError:
+        return seen
+    # only whole lines
+    cut = chunk.rfind(b"\n") + 1
+    text = chunk[:cut].decode(errors="replace")
+    for m in _CHUNK.finditer(text):
+        stage, step, ke, atoms = m.group(1), int(m.group(2)), m.group(3), int(m.group(4))
+        try:
+            ke_v = float(ke)
+        except ValueError:
+            ke_v = math.nan
+        on_progress(run_id, stage, step, ke_v)
+    return seen + cut

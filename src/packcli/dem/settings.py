@@ -1,0 +1,146 @@
+"""The ``[dem]`` table of a case: contact physics, DEM scaling and the experiment protocols,
+validated with physical ranges. Only these numbers (and allow-listed identifiers) ever reach a
+LIGGGHTS deck.
+
+Defaults and where they come from:
+* youngs_modulus_pa = 5e6: a *reduced* modulus, the usual DEM practice for packing and flow
+  (packing fractions and repose angles are insensitive to E once overlaps stay below ~1 % of the
+  radius; the real Fe-based metallic glass has E ~ 150 GPa). The runner prints the overlap ratio.
+* restitution 0.5, friction 0.5: typical of metal powders in DEM calibration studies; the point
+  of packcli is to test and calibrate them, not to trust them.
+* tap_height_mm = 3.0 and 250 taps/min: ASTM B527 (tap density of metal powders); USP <616>
+  method 2 uses 3 mm at 250 taps/min as well.
+* size_scale = 10: particles and geometry are simulated 10x larger than the real powder. Two
+  reasons, both measured here: LIGGGHTS 3.8 refuses an insertion region smaller than 1e-10 m3
+  (an absolute floor in Region::volume_mc, "Unable to calculate region volume"), which a bed of
+  real 19-75 um particles is; and settling takes ~sqrt(H/g)/dt ~ d^-1/2 steps, so larger
+  particles settle in fewer steps. Without cohesion the packing of hard frictional spheres under
+  gravity is scale-free; cohesion is set through a Bond number so that it stays consistent.
+* psd_quantiles = [0.1, 0.9]: each powder's PSD is truncated to its D10-D90 before it is split
+  into size classes (stated with every run).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+from ..case import validate as v
+from ..errors import InputError
+
+
+@dataclass(frozen=True)
+class Resolution:
+    name: str
+    classes_per_powder: int
+    container_diameters: float  # container diameter / largest particle diameter
+    bed_height_diameters: float  # target bed height / largest particle diameter
+    taps: int
+    replicates: int
+
+
+RESOLUTIONS = {
+    "quick": Resolution("quick", 1, 4.0, 4.0, 5, 1),
+    "default": Resolution("default", 1, 5.0, 5.0, 10, 2),
+    "fine": Resolution("fine", 2, 7.0, 6.0, 20, 3),
+}
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Particle-particle and particle-wall contact physics (SI)."""
+
+    youngs_modulus_pa: float = 5e6
+    poisson_ratio: float = 0.3
+    restitution: float = 0.5
+    friction: float = 0.5
+    wall_friction: float = 0.5
+    rolling_friction: float = 0.0
+    wall_rolling_friction: float = 0.0
+    cohesion_energy_density: float = 0.0  # J/m3, SJKR
+    wall_cohesion_energy_density: float = 0.0
+
+    RANGES = {
+        "youngs_modulus_pa": (1e4, 1e12), "poisson_ratio": (0.0, 0.49), "restitution": (0.05, 0.99),
+        "friction": (0.0, 2.0), "wall_friction": (0.0, 2.0), "rolling_friction": (0.0, 1.0),
+        "wall_rolling_friction": (0.0, 1.0), "cohesion_energy_density": (0.0, 1e9),
+        "wall_cohesion_energy_density": (0.0, 1e9),
+    }
+
+
+@dataclass(frozen=True)
+class DemSettings:
+    contact: Contact = field(default_factory=Contact)
+    size_scale: float = 10.0  # simulated diameter / real diameter
+    psd_quantiles: tuple[float, float] = (0.1, 0.9)
+    timestep_fraction: float = 0.2  # of the Rayleigh time of the smallest particle
+    hertz_fraction: float = 0.1  # dt must stay below this fraction of the Hertz time
+    settle_ke_ratio: float = 1e-5  # translational KE / (bed mass x g x mass-weighted mean diameter)
+    max_settle_time_s: float = 0.5  # cap on simulated time for one settling stage
+    tap_height_mm: float = 3.0
+    taps: int | None = None  # None = the resolution's
+    container_diameters: float | None = None
+    bed_height_diameters: float | None = None
+    max_particles: int = 60000
+    repose: dict = field(default_factory=dict)
+
+    def resolved(self, resolution: Resolution) -> "DemSettings":
+        return replace(
+            self,
+            taps=self.taps if self.taps is not None else resolution.taps,
+            container_diameters=self.container_diameters or resolution.container_diameters,
+            bed_height_diameters=self.bed_height_diameters or resolution.bed_height_diameters,
+        )
+
+
+TOP = {"contact", "size_scale", "psd_quantiles", "timestep_fraction", "hertz_fraction", "settle_ke_ratio",
+       "max_settle_time_s", "tap", "fill", "max_particles", "repose"}
+
+REPOSE_KEYS = {"orifice_diameters": (3.0, 50.0), "plate_diameters": (8.0, 200.0),
+               "tip_height_diameters": (2.0, 200.0), "funnel_height_diameters": (3.0, 200.0)}
+
+
+def parse_dem(tab: dict, *, file) -> DemSettings:
+    f = str(file)
+    if not isinstance(tab, dict):
+        raise InputError("must be a table", file=f, field="dem")
+    v.check_keys(tab, TOP, file=f, field="dem")
+    c = v.get_table(tab, "contact", file=f, field="dem", default={})
+    v.check_keys(c, set(Contact.RANGES), file=f, field="dem.contact")
+    kw = {}
+    for k, (lo, hi) in Contact.RANGES.items():
+        if k in c:
+            kw[k] = v.get_number(c, k, file=f, field="dem.contact", lo=lo, hi=hi)
+    if "friction" in kw and "wall_friction" not in kw:
+        kw["wall_friction"] = kw["friction"]
+    s = DemSettings(contact=Contact(**kw))
+    num = {
+        "size_scale": (1e-3, 1e4), "timestep_fraction": (0.01, 0.5), "hertz_fraction": (0.01, 0.5),
+        "settle_ke_ratio": (1e-12, 1.0), "max_settle_time_s": (1e-4, 100.0),
+    }
+    upd = {k: v.get_number(tab, k, file=f, field="dem", lo=lo, hi=hi) for k, (lo, hi) in num.items() if k in tab}
+    if "max_particles" in tab:
+        upd["max_particles"] = int(v.get_number(tab, "max_particles", file=f, field="dem", lo=10, hi=5e6))
+    if "psd_quantiles" in tab:
+        q = tab["psd_quantiles"]
+        if not isinstance(q, list) or len(q) != 2:
+            raise InputError("must be [low, high]", file=f, field="dem.psd_quantiles")
+        lo, hi = (v.as_number(x, file=f, field="dem.psd_quantiles") for x in q)
+        if not 0 < lo < hi < 1:
+            raise InputError("needs 0 < low < high < 1", file=f, field="dem.psd_quantiles")
+        upd["psd_quantiles"] = (lo, hi)
+    tap = v.get_table(tab, "tap", file=f, field="dem", default={})
+    v.check_keys(tap, {"tap_height_mm", "taps"}, file=f, field="dem.tap")
+    if "tap_height_mm" in tap:
+        upd["tap_height_mm"] = v.get_number(tap, "tap_height_mm", file=f, field="dem.tap", lo=0.01, hi=100.0)
+    if "taps" in tap:
+        upd["taps"] = int(v.get_number(tap, "taps", file=f, field="dem.tap", lo=1, hi=10000))
+    fill = v.get_table(tab, "fill", file=f, field="dem", default={})
+    v.check_keys(fill, {"container_diameters", "bed_height_diameters"}, file=f, field="dem.fill")
+    for k in ("container_diameters", "bed_height_diameters"):
+        if k in fill:
+            upd[k] = v.get_number(fill, k, file=f, field="dem.fill", lo=2.0, hi=200.0)
+    rep = v.get_table(tab, "repose", file=f, field="dem", default={})
+    v.check_keys(rep, set(REPOSE_KEYS), file=f, field="dem.repose")
+    upd["repose"] = {k: v.get_number(rep, k, file=f, field="dem.repose", lo=lo, hi=hi)
+                     for k, (lo, hi) in REPOSE_KEYS.items() if k in rep}
+    return replace(s, **upd)

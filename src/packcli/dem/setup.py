@@ -1,0 +1,206 @@
+"""From a case and a mixture to the numbers of one DEM run: particle classes, container and
+funnel geometry in units of the largest particle, the time step from the Rayleigh and Hertz
+times, chunk sizes for the settle gate. Everything here is plain numbers (SI) that the deck
+templates render; nothing is a string from the case.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+
+from ..errors import InputError
+from ..particles.psd import characteristic_diameter, size_classes
+from .settings import RESOLUTIONS, DemSettings
+
+G = 9.81  # m/s2
+# fill: particles are created at this solid fraction in the insertion region, then poured
+INSERT_VOLUME_FRACTION = 0.35
+# expected poured packing used only to size the insertion (the result is measured, not assumed)
+PF_GUESS = 0.6
+
+
+@dataclass
+class ParticleClass:
+    powder: str
+    atom_type: int
+    diameter_m: float
+    mass_fraction: float  # of the whole mixture
+
+    @property
+    def radius_m(self) -> float:
+        return 0.5 * self.diameter_m
+
+
+def rayleigh_time(radius: float, density: float, E: float, nu: float) -> float:
+    """Rayleigh wave time across a particle (as in LIGGGHTS' check/timestep/gran)."""
+    G_shear = E / (2 * (1 + nu))
+    return math.pi * radius * math.sqrt(density / G_shear) / (0.1631 * nu + 0.8766)
+
+
+def hertz_time(radius: float, density: float, E: float, nu: float, v: float) -> float:
+    """Hertz contact duration of two equal spheres meeting at relative speed v."""
+    m = 4.0 / 3.0 * math.pi * radius**3 * density
+    m_eff, r_eff, y_eff = m / 2, radius / 2, E / (2 * (1 - nu * nu))
+    return 2.87 * (m_eff**2 / (r_eff * y_eff**2 * v)) ** 0.2
+
+
+def hertz_overlap_ratio(radius: float, density: float, E: float, nu: float, v: float) -> float:
+    """Peak overlap / radius of a head-on Hertz impact of two equal spheres at speed v."""
+    m = 4.0 / 3.0 * math.pi * radius**3 * density
+    m_eff, r_eff, y_eff = m / 2, radius / 2, E / (2 * (1 - nu * nu))
+    delta = (15 * m_eff * v * v / (16 * y_eff * math.sqrt(r_eff))) ** 0.4
+    return delta / radius
+
+
+def particle_classes(case, mixture_label: str, settings: DemSettings, classes_per_powder: int):
+    mix = case.mixtures[mixture_label]
+    out = []
+    lo, hi = settings.psd_quantiles
+    # atom types 1..k for the powders present (LIGGGHTS insists that types start at 1)
+    present = [(name, p) for name, p in case.powders.items() if mix.fraction(name) > 0]
+    for t, (name, p) in enumerate(present, start=1):
+        w = mix.fraction(name)
+        if classes_per_powder == 1:
+            ds, ws = [characteristic_diameter(p.psd, p.fit)], [1.0]
+        else:
+            ds, ws = size_classes(p.psd, classes_per_powder, lo, hi)
+        for d, wi in zip(ds, ws):
+            out.append(ParticleClass(name, t, float(d) * 1e-6 * settings.size_scale, float(w * wi)))
+    return out
+
+
+@dataclass
+class RunSetup:
+    """Everything a deck template needs, and what the run prints about its scaling."""
+
+    experiment: str
+    mixture: str
+    resolution: str
+    seed: int
+    n_types: int  # powder types + 1 wall type
+    wall_type: int
+    classes: list
+    density: float
+    contact: dict
+    effects: list
+    dt: float
+    timestep: dict
+    d_min: float
+    d_max: float
+    mean_particle_mass: float  # number mean
+    mean_diameter: float  # mass-weighted mean diameter
+    estimated_particles: int
+    chunk_steps: int
+    max_chunks: int
+    settle_ke_ratio: float
+    geometry: dict = field(default_factory=dict)
+    protocol: dict = field(default_factory=dict)
+    mpi: int = 1
+
+    def as_context(self) -> dict:
+        return asdict(self)
+
+    def scaling_lines(self) -> list[str]:
+        g = self.geometry
+        lines = [f"particles: {len(self.classes)} classes, d = "
+                 + ", ".join(f"{c.diameter_m * 1e6:.3g}" for c in self.classes)
+                 + f" um simulated (size_scale applied), ~{self.estimated_particles} particles",
+                 f"E = {self.contact['youngs_modulus_pa']:.3g} Pa (reduced), dt = {self.dt:.3g} s = "
+                 f"{self.timestep['fraction_of_rayleigh']:.3f} Rayleigh time ({self.timestep['limited_by']}); "
+                 f"Hertz impact overlap {100 * self.timestep['overlap_ratio']:.2f} % of r at {self.timestep['v_max']:.3g} m/s"]
+        if "container_diameter_m" in g:
+            lines.append(f"container: D = {g['container_diameter_m'] * 1e3:.3g} mm = "
+                         f"{g['container_diameter_m'] / self.d_max:.3g} d_max, bed ~{g['bed_height_m'] * 1e3:.3g} mm")
+        if "orifice_diameter_m" in g:
+            lines.append(f"funnel: orifice {g['orifice_diameter_m'] * 1e3:.3g} mm = {g['orifice_diameter_m'] / self.d_max:.3g} "
+                         f"d_max, plate {g['plate_diameter_m'] * 1e3:.3g} mm")
+        return lines
+
+
+def _mean_particle(classes, density):
+    # number fractions from mass fractions: n_i ~ w_i / d_i^3
+    n = [c.mass_fraction / c.diameter_m**3 for c in classes]
+    tot = sum(n)
+    d_mean = sum(ni * c.diameter_m for ni, c in zip(n, classes)) / tot
+    m_mean = sum(ni * math.pi / 6 * c.diameter_m**3 * density for ni, c in zip(n, classes)) / tot
+    count_per_volume = sum(c.mass_fraction / (math.pi / 6 * c.diameter_m**3) for c in classes)
+    # the settle gate's length: the mass-weighted mean diameter (the heavy particles' rattling
+    # is what keeps a bed's kinetic energy up)
+    d_mass = sum(c.mass_fraction * c.diameter_m for c in classes) / sum(c.mass_fraction for c in classes)
+    return d_mass, m_mean, count_per_volume
+
+
+def _timestep(classes, density, contact, settings, v_max):
+    r_min = min(c.radius_m for c in classes)
+    E, nu = contact.youngs_modulus_pa, contact.poisson_ratio
+    t_r = rayleigh_time(r_min, density, E, nu)
+    t_h = hertz_time(r_min, density, E, nu, v_max)
+    dt = settings.timestep_fraction * t_r
+    limited = "Rayleigh"
+    if dt > settings.hertz_fraction * t_h:
+        dt = settings.hertz_fraction * t_h
+        limited = "Hertz"
+    return dt, {"rayleigh_time": t_r, "hertz_time": t_h, "v_max": v_max, "fraction_of_rayleigh": dt / t_r,
+                "fraction_of_hertz": dt / t_h, "limited_by": limited,
+                "overlap_ratio": hertz_overlap_ratio(r_min, density, E, nu, v_max)}
+
+
+def build_setup(case, mixture: str, experiment: str, *, resolution: str = "default", seed: int = 1,
+                settings: DemSettings | None = None, effects=(), mpi: int = 1) -> RunSetup:
+    if mixture not in case.mixtures:
+        raise InputError(f"{mixture!r} is not a mixture of the case ({', '.join(case.mixtures)})", field="--mixture")
+    if resolution not in RESOLUTIONS:
+        raise InputError(f"must be one of {', '.join(RESOLUTIONS)}", field="--resolution")
+    res = RESOLUTIONS[resolution]
+    s = (settings or case.dem).resolved(res)
+    density = case.true_density * 1000.0  # g/cm3 -> kg/m3
+    classes = particle_classes(case, mixture, s, res.classes_per_powder)
+    d_max = max(c.diameter_m for c in classes)
+    d_min = min(c.diameter_m for c in classes)
+    d_mean, m_mean, count_per_volume = _mean_particle(classes, density)
+    n_types = len({c.powder for c in classes}) + 1  # powder types + the wall type
+    geometry, protocol = {}, {}
+    if experiment in ("fill", "tap"):
+        R = 0.5 * s.container_diameters * d_max
+        H = s.bed_height_diameters * d_max
+        v_solid = math.pi * R * R * H * PF_GUESS
+        r_ins = R - 0.6 * d_max
+        h_ins = v_solid / (INSERT_VOLUME_FRACTION * math.pi * r_ins * r_ins)
+        z_ins = 0.5 * d_max
+        lid = z_ins + h_ins + d_max
+        top = lid + d_max
+        if math.pi * r_ins**2 * h_ins < 2e-10:
+            raise InputError(f"the insertion region ({math.pi * r_ins**2 * h_ins:.2g} m3) is below LIGGGHTS' floor of "
+                             f"1e-10 m3: raise dem.size_scale (now {s.size_scale:g})", file=str(case.file),
+                             field="dem.size_scale")
+        geometry = dict(container_radius_m=R, container_diameter_m=2 * R, bed_height_m=H, insert_radius_m=r_ins,
+                        insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins, box_xy_m=R + 0.5 * d_max,
+                        box_z_lo_m=-2.0 * d_max, box_z_hi_m=top, lid_z_m=lid, solid_volume_m3=v_solid,
+                        solid_mass_kg=v_solid * density)
+        v_pour = math.sqrt(2 * G * (z_ins + h_ins))
+        v_tap = math.sqrt(2 * G * s.tap_height_mm * 1e-3)
+        v_max = max(v_pour, v_tap if experiment == "tap" else 0.0)
+        protocol = dict(taps=int(s.taps) if experiment == "tap" else 0, tap_height_m=s.tap_height_mm * 1e-3,
+                        tap_impact_velocity=v_tap)
+        n_est = int(round(v_solid * count_per_volume))
+        fall_time = math.sqrt(2 * (z_ins + h_ins) / G)
+    elif experiment == "repose":
+        from .funnel import funnel_geometry
+
+        geometry, v_max, v_solid, fall_time = funnel_geometry(case, s, d_max)
+        n_est = int(round(v_solid * count_per_volume))
+    else:
+        raise InputError(f"unknown experiment {experiment!r} (fill, tap, repose)", field="--experiment")
+    if n_est > s.max_particles:
+        raise InputError(f"{experiment} of {mixture} at resolution {resolution} needs ~{n_est} particles, more than "
+                         f"dem.max_particles = {s.max_particles}: use a coarser resolution or raise the limit",
+                         file=str(case.file), field="dem.max_particles")
+    dt, ts = _timestep(classes, density, s.contact, s, v_max)
+    chunk_time = 0.5 * math.sqrt(d_max / G)
+    chunk_steps = max(200, int(math.ceil(chunk_time / dt)))
+    max_chunks = max(2, int(math.ceil(max(s.max_settle_time_s, 3 * fall_time) / (chunk_steps * dt))))
+    contact = asdict(s.contact)
+    return RunSetup(experiment, mixture, resolution, int(seed), n_types, n_types, classes, density, contact,
+                    list(effects), dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
+                    s.settle_ke_ratio, geometry, protocol, int(mpi))

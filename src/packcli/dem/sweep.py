@@ -1,0 +1,153 @@
+"""A sweep: render every (experiment, mixture, replicate) of a case, run them (cached, in
+parallel), collect the observables and write the tidy tables ``packcli compare --model dem``
+reads. Layout under the case::
+
+    results/dem/<model>/<resolution>/
+        runs/<run_id>/           one folder per run (deck, meta, log, dumps, status.json, result.json)
+        manifest.json            the runs of this sweep, with their status
+        runs.csv                 one row per run
+        results.csv              one row per (mixture, observable): mean over finished replicates, sem
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import __version__
+from ..errors import InputError
+from ..fileio import dumps, write_text
+from .experiments import OBSERVABLES, read_results
+from .profile import Profile
+from .render import render, slug
+from .runner import execute
+from .settings import RESOLUTIONS
+from .setup import build_setup
+
+EXPERIMENTS = ("fill", "tap", "repose")
+
+
+@dataclass
+class SweepResult:
+    folder: Path
+    runs: list  # RunStatus
+    results: pd.DataFrame
+    planned: list = field(default_factory=list)
+
+    @property
+    def failed(self):
+        return [r for r in self.runs if not r.ok]
+
+
+def sweep_dir(case, model: str, resolution: str) -> Path:
+    return case.results_dir() / "dem" / slug(model) / resolution
+
+
+def default_mixtures(case, experiment: str) -> list[str]:
+    """Repose runs where an angle was measured (pure powders in the paper), else every mixture."""
+    if experiment == "repose":
+        m = case.measurements
+        labs = set(m[m.observable == "repose_deg"].mixture) if len(m) else set()
+        return [lab for lab in case.mixtures if lab in labs] or list(case.mixtures)
+    return list(case.mixtures)
+
+
+def plan(case, experiments, mixtures=None, *, resolution="default", replicates=None, mpi=1, settings=None,
+         model="baseline", version="unknown"):
+    """Render every run of the sweep (cheap, and it validates everything before anything runs)."""
+    for e in experiments:
+        if e not in EXPERIMENTS:
+            raise InputError(f"unknown experiment {e!r} (known: {', '.join(EXPERIMENTS)})", field="--experiments")
+    if resolution not in RESOLUTIONS:
+        raise InputError(f"must be one of {', '.join(RESOLUTIONS)}", field="--resolution")
+    for m in mixtures or []:
+        if m not in case.mixtures:
+            raise InputError(f"{m!r} is not a mixture of the case ({', '.join(case.mixtures)})", field="--mixtures")
+    reps = replicates or RESOLUTIONS[resolution].replicates
+    out = []
+    for e in experiments:
+        for mix in (mixtures or default_mixtures(case, e)):
+            for seed in range(1, reps + 1):
+                setup = build_setup(case, mix, e, resolution=resolution, seed=seed, settings=settings, mpi=mpi)
+                out.append(render(setup, version, model_name=model))
+    return out
+
+
+def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
+              force=False, timeout_s=3600.0, settings=None, model="baseline", on_event=None) -> SweepResult:
+    profile = Profile.from_env(mpi)
+    try:
+        version = profile.version()
+    except Exception:  # binary missing: every run will record it as its failure
+        version = "unknown"
+    rendered = plan(case, experiments, mixtures, resolution=resolution, replicates=replicates, mpi=mpi,
+                    settings=settings, model=model, version=version)
+    folder = sweep_dir(case, model, resolution)
+    runs_dir = folder / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    statuses = {}
+
+    def one(r):
+        return execute(r, runs_dir, profile=profile, timeout_s=timeout_s, force=force, read_results=read_results)
+
+    t0 = time.monotonic()
+    with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
+        futs = {pool.submit(one, r): r for r in rendered}
+        for fut in as_completed(futs):
+            r = futs[fut]
+            st = fut.result()
+            statuses[r.run_id] = st
+            if on_event:
+                on_event(r, st, len(statuses), len(rendered))
+    runs = [statuses[r.run_id] for r in rendered]
+    table = runs_table(rendered, runs)
+    results = aggregate(table)
+    write_text(folder / "runs.csv", table.to_csv(index=False, float_format="%.6g"))
+    write_text(folder / "results.csv", results.to_csv(index=False, float_format="%.6g"))
+    manifest = {"case": case.id, "model": model, "resolution": resolution, "packcli_version": __version__,
+                "liggghts_version": version, "experiments": list(experiments), "wall_time_s": time.monotonic() - t0,
+                "runs": [{"run_id": r.run_id, "experiment": r.meta["experiment"], "mixture": r.meta["mixture"],
+                          "seed": r.meta["seed"], "status": s.status, "failure": s.failure, "cached": s.cached,
+                          "folder": str(Path("runs") / r.run_id)} for r, s in zip(rendered, runs)]}
+    write_text(folder / "manifest.json", dumps(manifest))
+    return SweepResult(folder, runs, results, rendered)
+
+
+def runs_table(rendered, runs) -> pd.DataFrame:
+    rows = []
+    for r, s in zip(rendered, runs):
+        row = {"run_id": r.run_id, "experiment": r.meta["experiment"], "mixture": r.meta["mixture"],
+               "seed": r.meta["seed"], "status": s.status, "failure": s.failure or "", "message": s.message,
+               "wall_time_s": s.wall_time_s, "cached": s.cached,
+               "whitelist_warning": bool(s.whitelist_warnings)}
+        for k in ("bulk_pf", "tap_pf", "bulk_core_pf", "tap_core_pf", "repose_deg", "hausner_ratio", "carr_index",
+                  "levelling_points", "particles", "passed_fraction"):
+            v = s.result.get(k) if s.result else None
+            row[k] = float(v) if v is not None else math.nan
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def aggregate(table: pd.DataFrame) -> pd.DataFrame:
+    """Mean and standard error over the finished replicates; failed runs give no numbers."""
+    rows = []
+    if table.empty:
+        return pd.DataFrame(columns=["mixture", "experiment", "observable", "value", "sem", "n", "n_failed"])
+    for (mix, exp), g in table.groupby(["mixture", "experiment"], sort=False):
+        ok = g[g.status == "finished"]
+        extra = {"bulk_pf": ["bulk_core_pf"], "tap_pf": ["tap_core_pf", "hausner_ratio", "carr_index"]}
+        for obs in OBSERVABLES[exp]:
+            for col in [obs] + extra.get(obs, []):
+                vals = ok[col].dropna().to_numpy()
+                rows.append({"mixture": mix, "experiment": exp, "observable": col,
+                             "value": float(vals.mean()) if len(vals) else math.nan,
+                             "sem": float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.nan,
+                             "n": int(len(vals)), "n_failed": int(len(g) - len(ok))})
+    return pd.DataFrame(rows)

@@ -1,0 +1,51 @@
+"""The DEM as a model: the observables of a finished ``packcli sweep``, read from its
+results table. Failed and unsettled runs were already left out of the means; a mixture with no
+finished run has no prediction. Options: ``resolution=`` (which sweep), ``model=`` (which DEM
+model's sweep), ``pf=bulk|core`` (which packing-fraction estimator stands for the measured one).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import pandas as pd
+
+from ..errors import InputError
+from .base import predictions
+
+
+@dataclass
+class DemModel:
+    resolution: str = "default"
+    model: str = "baseline"
+    pf: str = "bulk"
+
+    OPTIONS = {"resolution": ("quick", "default", "fine"), "model": None, "pf": ("bulk", "core")}
+
+    @property
+    def name(self) -> str:
+        parts = [f"{k}={v}" for k, v, d in (("model", self.model, "baseline"), ("resolution", self.resolution, "default"),
+                                             ("pf", self.pf, "bulk")) if v != d]
+        return "dem" + (":" + ",".join(parts) if parts else "")
+
+    def predict(self, case):
+        from ..dem.sweep import sweep_dir
+
+        path = sweep_dir(case, self.model, self.resolution) / "results.csv"
+        if not path.exists():
+            raise InputError(f"no DEM results at {path}: run `packcli sweep {case.root} --resolution "
+                             f"{self.resolution}` first", field="--model")
+        df = pd.read_csv(path)
+        want = {"bulk_pf": "bulk_core_pf" if self.pf == "core" else "bulk_pf",
+                "tap_pf": "tap_core_pf" if self.pf == "core" else "tap_pf", "repose_deg": "repose_deg"}
+        recs = []
+        for obs, col in want.items():
+            rows = df[(df.observable == col) & df.value.notna()]
+            # a tap run also measures bulk_pf; prefer the fill experiment's where both exist
+            rows = rows.sort_values("experiment", key=lambda s: s.map({"fill": 0, "tap": 1, "repose": 2}))
+            for r in rows.drop_duplicates("mixture").itertuples():
+                recs.append(dict(mixture=r.mixture, observable=obs, value=float(r.value), sem=r.sem, n_runs=int(r.n),
+                                 note=f"{int(r.n)} run(s)" + (f", {int(r.n_failed)} failed" if r.n_failed else "")))
+        if not recs:
+            raise InputError(f"the DEM results at {path} hold no finished run", field="--model")
+        return predictions(recs)

@@ -1,0 +1,1 @@
+"""LIGGGHTS deck templates (Jinja2), installed as the package data of packcli.templates."""
