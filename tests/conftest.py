@@ -22,3 +22,60 @@ def runner():
         return CliRunner(mix_stderr=False)
     except TypeError:  # click >= 8.2 keeps stderr apart by default
         return CliRunner()
+
+DEM_CASE = DATA / "dem_case"
+
+
+def _need_liggghts():
+    import os
+    import shutil
+
+    if shutil.which(os.environ.get("PACKCLI_LIGGGHTS", "liggghts")) is None:
+        if os.environ.get("CI"):
+            pytest.fail("LIGGGHTS is not installed: CI must run the real DEM tests (apt-get install liggghts)")
+        pytest.skip("LIGGGHTS not installed")
+
+
+@pytest.fixture(scope="session")
+def liggghts():
+    _need_liggghts()
+    return True
+
+
+@pytest.fixture(scope="session")
+def dem_case():
+    from packcli.case.loader import load_case
+
+    return load_case(DEM_CASE)
+
+
+@pytest.fixture(scope="session")
+def dem_runs(tmp_path_factory, liggghts, dem_case):
+    """Real LIGGGHTS runs shared by the DEM tests: run once per session, on demand."""
+    import dataclasses
+
+    from packcli.dem.experiments import read_results
+    from packcli.dem.profile import Profile
+    from packcli.dem.render import render
+    from packcli.dem.runner import execute
+    from packcli.dem.setup import build_setup
+
+    base = tmp_path_factory.mktemp("dem_runs")
+    version = Profile.from_env().version()
+    cache = {}
+
+    def get(experiment, mixture, *, contact=None, seed=1, **settings):
+        key = (experiment, mixture, seed, tuple(sorted((contact or {}).items())), tuple(sorted(settings.items())))
+        if key not in cache:
+            s = dem_case.dem
+            if contact:
+                s = dataclasses.replace(s, contact=dataclasses.replace(s.contact, **contact))
+            if settings:
+                s = dataclasses.replace(s, **settings)
+            setup = build_setup(dem_case, mixture, experiment, resolution="quick", seed=seed, settings=s)
+            r = render(setup, version)
+            cache[key] = (r, execute(r, base, timeout_s=600, read_results=read_results))
+        return cache[key]
+
+    get.base = base
+    return get

@@ -110,8 +110,12 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
     for k, (lo, hi) in Contact.RANGES.items():
         if k in c:
             kw[k] = v.get_number(c, k, file=f, field="dem.contact", lo=lo, hi=hi)
+    # walls take the particles' friction and rolling resistance unless told otherwise (wall
+    # adhesion/cohesion is an effect of its own and stays 0)
     if "friction" in kw and "wall_friction" not in kw:
         kw["wall_friction"] = kw["friction"]
+    if "rolling_friction" in kw and "wall_rolling_friction" not in kw:
+        kw["wall_rolling_friction"] = kw["rolling_friction"]
     s = DemSettings(contact=Contact(**kw))
     num = {
         "size_scale": (1e-3, 1e4), "timestep_fraction": (0.01, 0.5), "hertz_fraction": (0.01, 0.5),

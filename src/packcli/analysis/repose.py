@@ -1,0 +1,74 @@
+"""Angle of repose of a heap of spheres.
+
+The heap's surface is the highest particle top (z + r) in each radial bin (and
+azimuthal sectors) about the heap axis; the flank between ``lo`` and ``hi`` of the heap height
+(default 20-80 %, away from the rounded tip and the foot) is fitted with a straight line, one
+per sector. The angle is the mean over sectors; its uncertainty the spread between sectors
+(standard error), and R^2 says how straight the flank was.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def heap_profile(x, y, z, r, *, center=(0.0, 0.0), radius: float, bin_width: float, sectors: int = 1,
+                 percentile: float = 100.0, floor: float = 0.0):
+    """Surface height per (sector, radial bin); NaN where a bin holds no particle."""
+    x, y, z, r = (np.asarray(a, float) for a in (x, y, z, r))
+    rho = np.hypot(x - center[0], y - center[1])
+    phi = np.mod(np.arctan2(y - center[1], x - center[0]), 2 * np.pi)
+    nb = max(2, int(radius / bin_width))
+    edges = np.linspace(0.0, radius, nb + 1)
+    mids = 0.5 * (edges[:-1] + edges[1:])
+    top = z + r - floor
+    ib = np.digitize(rho, edges) - 1
+    isec = np.minimum((phi / (2 * np.pi) * sectors).astype(int), sectors - 1)
+    prof = np.full((sectors, nb), np.nan)
+    ok = (ib >= 0) & (ib < nb)
+    for s in range(sectors):
+        for b in range(nb):
+            sel = ok & (ib == b) & (isec == s)
+            if sel.any():
+                prof[s, b] = np.percentile(top[sel], percentile)
+    return mids, prof
+
+
+def _fit(m, h, lo, hi):
+    good = np.isfinite(h)
+    if good.sum() < 3:
+        return None
+    hmax = np.nanmax(h)
+    sel = good & (h >= lo * hmax) & (h <= hi * hmax)
+    if sel.sum() < 3:
+        return None
+    A = np.column_stack([m[sel], np.ones(sel.sum())])
+    (slope, icpt), *_ = np.linalg.lstsq(A, h[sel], rcond=None)
+    pred = A @ np.array([slope, icpt])
+    ss_res = float(np.sum((h[sel] - pred) ** 2))
+    ss_tot = float(np.sum((h[sel] - h[sel].mean()) ** 2))
+    return math.degrees(math.atan(-slope)), (1 - ss_res / ss_tot) if ss_tot > 0 else float("nan"), int(sel.sum())
+
+
+def angle_of_repose(x, y, z, r, *, center=(0.0, 0.0), radius: float, bin_width: float | None = None,
+                    sectors: int = 4, lo: float = 0.2, hi: float = 0.8, floor: float = 0.0) -> dict:
+    r = np.asarray(r, float)
+    bw = bin_width or 2.0 * r.max()
+    mids, prof = heap_profile(x, y, z, r, center=center, radius=radius, bin_width=bw, sectors=sectors, floor=floor)
+    fits = [_fit(mids, prof[s], lo, hi) for s in range(sectors)]
+    good = [f for f in fits if f is not None]
+    if not good:
+        return {"repose_deg": float("nan"), "note": "no heap flank to fit", "sectors": sectors}
+    angles = np.array([f[0] for f in good])
+    r2 = np.array([f[1] for f in good])
+    _, whole = heap_profile(x, y, z, r, center=center, radius=radius, bin_width=bw, sectors=1, floor=floor)
+    return {
+        "repose_deg": float(angles.mean()),
+        "repose_sem": float(angles.std(ddof=1) / math.sqrt(len(angles))) if len(angles) > 1 else float("nan"),
+        "repose_sector_deg": angles.tolist(),
+        "repose_r2": float(r2.mean()),
+        "heap_height": float(np.nanmax(whole)),
+        "sectors_fitted": len(good),
+    }

@@ -1,0 +1,145 @@
+"""The repose funnel: the paper's fixed-funnel method (section 2.2: orifice 2.5 mm, cone angle
+30 deg, tip 25 mm above the plate), scaled to DEM in units of the largest particle diameter.
+
+* The funnel is a conical frustum, open at both ends, and the plate a disk of finite diameter;
+  both are written as binary STL with numpy-stl and loaded by ``fix mesh/surface``.
+* The case's cone angle is taken as the half-angle between the funnel wall and its axis (the
+  paper does not say; 30 deg from the axis makes the wall 60 deg from horizontal, steeper than
+  either powder's repose angle, so the funnel can empty).
+* The real orifice is 33-130 particle diameters wide and the heap tens of thousands of particles:
+  too many for two cores. The DEM keeps the shape (cone angle) and scales the sizes: orifice,
+  plate and tip height are numbers of largest diameters (``[dem.repose]``), printed with every
+  run. Powder is poured into the funnel from above; what falls past the plate's edge leaves the
+  box and is removed (``thermo_modify lost ignore``), as the excess falls off the real plate.
+* A cohesive powder can arch over the orifice: then the fraction that passed is recorded and the
+  run ends as ``no_flow`` instead of giving an angle.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.repose import angle_of_repose
+from ..errors import CalculationFailed
+from ..io.liggghts_dump import read_dump
+
+DEFAULTS = {"orifice_diameters": 8.0, "plate_diameters": 24.0, "tip_height_diameters": 10.0,
+            "funnel_height_diameters": 10.0}
+HEAP_ANGLE_GUESS = 45.0  # deg: only to size how much powder to pour (excess falls off)
+POUR_EXCESS = 1.4
+NO_FLOW_FRACTION = 0.5  # less than this passing the orifice = the funnel arched over
+
+
+class NoFlow(CalculationFailed):
+    """The powder arched over the orifice: a physical outcome, recorded, not a number."""
+
+    failure = "no_flow"
+
+    def __init__(self, message, result):
+        super().__init__(message)
+        self.result = result
+
+
+def funnel_geometry(case, s, d_max):
+    rep = {**DEFAULTS, **(s.repose or {})}
+    half = math.radians(case.experiments.get("repose", {}).get("cone_angle_deg", 30.0))
+    r_o = 0.5 * rep["orifice_diameters"] * d_max
+    z_tip = rep["tip_height_diameters"] * d_max
+    h_f = rep["funnel_height_diameters"] * d_max
+    r_top = r_o + h_f * math.tan(half)
+    z_top = z_tip + h_f
+    R_p = 0.5 * rep["plate_diameters"] * d_max
+    v_heap = math.pi / 3 * R_p**3 * math.tan(math.radians(HEAP_ANGLE_GUESS)) * 0.6
+    v_solid = POUR_EXCESS * v_heap
+    r_ins = r_top - 1.0 * d_max
+    from .setup import INSERT_VOLUME_FRACTION
+
+    h_ins = v_solid / (INSERT_VOLUME_FRACTION * math.pi * r_ins * r_ins)
+    z_ins = z_top + 0.5 * d_max
+    box_xy = max(R_p, r_top) + 2 * d_max
+    geometry = dict(orifice_radius_m=r_o, orifice_diameter_m=2 * r_o, tip_z_m=z_tip, funnel_top_z_m=z_top,
+                    funnel_top_radius_m=r_top, cone_half_angle_deg=math.degrees(half), plate_radius_m=R_p,
+                    plate_diameter_m=2 * R_p, insert_radius_m=r_ins, insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins,
+                    box_xy_m=box_xy, box_z_lo_m=-1.0 * d_max, box_z_hi_m=z_ins + h_ins + 2 * d_max,
+                    solid_volume_m3=v_solid, solid_mass_kg=v_solid * case.true_density * 1000.0)
+    v_max = math.sqrt(2 * 9.81 * (z_ins + h_ins))
+    # time to pour: the fall plus the discharge time from Beverloo's law,
+    # W = C rho_b sqrt(g) (D - k d)^2.5 with C = 0.58, k = 1.4 (Beverloo et al., Chem. Eng. Sci. 15,
+    # 260 (1961)); the settle cap is three times that
+    rho_b = 0.6 * case.true_density * 1000.0
+    w = 0.58 * rho_b * math.sqrt(9.81) * max(2 * r_o - 1.4 * d_max, 0.5 * d_max) ** 2.5
+    fall_time = math.sqrt(2 * (z_ins + h_ins) / 9.81) + geometry["solid_mass_kg"] / w
+    return geometry, v_max, v_solid, fall_time
+
+
+def _frustum_triangles(r_bottom, r_top, z_bottom, z_top, n=48):
+    t = np.linspace(0, 2 * np.pi, n + 1)
+    tri = []
+    for a, b in zip(t[:-1], t[1:]):
+        p1 = (r_bottom * math.cos(a), r_bottom * math.sin(a), z_bottom)
+        p2 = (r_bottom * math.cos(b), r_bottom * math.sin(b), z_bottom)
+        p3 = (r_top * math.cos(b), r_top * math.sin(b), z_top)
+        p4 = (r_top * math.cos(a), r_top * math.sin(a), z_top)
+        tri += [(p1, p2, p3), (p1, p3, p4)]
+    return np.array(tri)
+
+
+def _disk_triangles(radius, z, n=48):
+    t = np.linspace(0, 2 * np.pi, n + 1)
+    return np.array([((0.0, 0.0, z), (radius * math.cos(a), radius * math.sin(a), z),
+                      (radius * math.cos(b), radius * math.sin(b), z)) for a, b in zip(t[:-1], t[1:])])
+
+
+def _stl_bytes(triangles, name) -> bytes:
+    from stl import Mode as stl_mode
+    from stl import mesh as stl_mesh
+
+    m = stl_mesh.Mesh(np.zeros(len(triangles), dtype=stl_mesh.Mesh.dtype))
+    m.vectors[:] = triangles
+    m.update_normals()
+    buf = io.BytesIO()
+    # ASCII STL: what LIGGGHTS 3.8's mesh reader is documented and tested with
+    m.save(name, fh=buf, mode=stl_mode.ASCII)
+    return buf.getvalue()
+
+
+def funnel_stl(setup) -> dict[str, bytes]:
+    g = setup.geometry
+    return {
+        "funnel.stl": _stl_bytes(_frustum_triangles(g["orifice_radius_m"], g["funnel_top_radius_m"], g["tip_z_m"],
+                                                    g["funnel_top_z_m"]), "funnel"),
+        "plate.stl": _stl_bytes(_disk_triangles(g["plate_radius_m"], 0.0), "plate"),
+    }
+
+
+def read_repose(folder: Path, meta: dict) -> dict:
+    g = meta["geometry"]
+    frame = read_dump(Path(folder) / "heap.dump")[-1]
+    x, y, z, r = frame.spheres()
+    inserted = int(meta.get("inserted") or 0)
+    try:
+        inserted = int((Path(folder) / "inserted.txt").read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        pass
+    in_funnel = int(np.sum(z > g["tip_z_m"]))
+    total = max(inserted, len(z))
+    passed = 1.0 - in_funnel / total if total else 0.0
+    result = {"inserted": total, "in_funnel": in_funnel, "passed_fraction": passed,
+              "on_plate": int(np.sum((z <= g["tip_z_m"]) & (z > -0.5 * g["plate_radius_m"])))}
+    if passed < NO_FLOW_FRACTION:
+        raise NoFlow(f"no flow: the powder arched over the orifice ({100 * passed:.0f} % passed, "
+                     f"orifice {g['orifice_diameter_m'] * 1e3:.3g} mm)", result)
+    heap = z <= g["tip_z_m"]
+    res = angle_of_repose(x[heap], y[heap], z[heap], r[heap], radius=g["plate_radius_m"], floor=0.0)
+    result.update(res)
+    d_max = 2.0 * float(r.max()) if len(r) else 0.0
+    if not math.isfinite(res["repose_deg"]) or res.get("heap_height", 0.0) < 2.0 * d_max:
+        err = NoFlow("no heap on the plate: the powder ran off it (spheres without rolling resistance or "
+                     "cohesion cannot hold a heap)", result)
+        err.failure = "no_heap"
+        raise err
+    return result

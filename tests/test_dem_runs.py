@@ -1,0 +1,179 @@
+"""Real LIGGGHTS runs on the small DEM case: physics, not numbers fixed from one run."""
+
+import os
+import shutil
+import subprocess
+import time
+
+import pytest
+
+pytestmark = pytest.mark.liggghts
+
+
+@pytest.mark.parametrize("mixture", ["1:0", "1:1", "0:1"])
+def test_tap_run_finishes_with_plausible_packing(dem_runs, mixture):
+    r, st = dem_runs("tap", mixture)
+    assert st.status == "finished", (st.failure, st.message, st.log_tail[-5:])
+    res = st.result
+    # random packings of frictional spheres in a narrow cylinder: between loose and close random
+    assert 0.5 < res["bulk_pf"] < 0.75
+    assert 0.5 < res["tap_pf"] < 0.75
+    # a mixture conserves what was inserted: every particle is still in the container
+    assert res["particles"] == pytest.approx(r.setup.estimated_particles, rel=0.25)
+    assert len(res["compaction_curve"]) == 3
+    assert res["hausner_ratio"] == pytest.approx(res["tap_pf"] / res["bulk_pf"])
+
+
+def test_tapping_does_not_loosen(dem_runs):
+    # tapping compacts: tap PF >= bulk PF (allowing the noise of a bed of a few hundred spheres)
+    for mixture in ("1:0", "0:1", "1:1"):
+        _, st = dem_runs("tap", mixture)
+        assert st.result["tap_pf"] >= st.result["bulk_pf"] - 0.005, mixture
+
+
+def test_bimodal_mix_packs_denser_than_monosized(dem_runs):
+    mono = max(dem_runs("tap", "1:0")[1].result["tap_pf"], dem_runs("tap", "0:1")[1].result["tap_pf"])
+    assert dem_runs("tap", "1:1")[1].result["tap_pf"] > mono - 0.01
+
+
+def test_cohesive_powder_packs_looser(dem_runs):
+    _, plain = dem_runs("fill", "0:1")
+    _, sticky = dem_runs("fill", "0:1", contact={"cohesion_energy_density": 1e5}, max_settle_time_s=1.0)
+    assert plain.ok and sticky.ok, (plain.message, sticky.message)
+    assert sticky.result["bulk_pf"] < plain.result["bulk_pf"] - 0.01
+    # and the cohesion is in the deck's model line only when switched on
+    deck_plain = (dem_runs.base / plain.run_id / "in.deck").read_text()
+    deck_sticky = (dem_runs.base / sticky.run_id / "in.deck").read_text()
+    assert "cohesion sjkr" not in deck_plain and "cohesion sjkr" in deck_sticky
+    assert "cohesionEnergyDensity" in deck_sticky and "cohesionEnergyDensity" not in deck_plain
+
+
+def test_repose_angle_rises_with_rolling_friction(dem_runs):
+    _, low = dem_runs("repose", "0:1", contact={"rolling_friction": 0.3, "wall_rolling_friction": 0.3})
+    _, high = dem_runs("repose", "0:1", contact={"rolling_friction": 0.6, "wall_rolling_friction": 0.6})
+    assert low.ok and high.ok, (low.failure, low.message, high.failure, high.message)
+    assert 10 < low.result["repose_deg"] < high.result["repose_deg"] < 60
+    assert high.result["passed_fraction"] > 0.9
+
+
+def test_spheres_without_rolling_resistance_hold_no_heap(dem_runs):
+    # measured: the few spheres left keep rolling about the plate (not settled) or none stay (no heap);
+    # either way the run gives no angle
+    _, st = dem_runs("repose", "0:1", contact={"rolling_friction": 0.0, "wall_rolling_friction": 0.0})
+    assert (st.status, st.failure) in (("not_settled", None), ("failed", "no_heap"))
+    assert not st.ok and "repose_deg" not in st.result
+
+
+def test_same_run_is_cached(dem_runs, dem_case):
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import execute
+
+    r, st = dem_runs("tap", "0:1")
+    again = execute(r, dem_runs.base, read_results=read_results)
+    assert again.cached and again.result["tap_pf"] == st.result["tap_pf"]
+
+
+def test_timestep_is_checked_in_the_deck(dem_runs):
+    r, st = dem_runs("tap", "1:1")
+    deck = (dem_runs.base / st.run_id / "in.deck").read_text()
+    assert "check/timestep/gran" in deck
+    assert r.setup.timestep["fraction_of_rayleigh"] == pytest.approx(0.2)
+    # no LIGGGHTS warning that the step is too large
+    out = (dem_runs.base / st.run_id / "stdout.txt").read_text()
+    assert "time-step" not in out.lower() or "WARNING: time-step" not in out
+    # hertz/history (+ rolling cdt) is on the compiled fast path: no whitelist warning
+    assert st.whitelist_warnings == []
+
+
+# ---------------------------------------------------------------- failure classes, provoked for real
+def _render(dem_case, experiment="fill", mixture="0:1", **settings):
+    import dataclasses
+
+    from packcli.dem.profile import Profile
+    from packcli.dem.render import render
+    from packcli.dem.setup import build_setup
+
+    s = dataclasses.replace(dem_case.dem, **settings) if settings else dem_case.dem
+    return render(build_setup(dem_case, mixture, experiment, resolution="quick", settings=s),
+                  Profile.from_env().version())
+
+
+def test_missing_binary_is_recorded(tmp_path, monkeypatch, dem_case, liggghts):
+    from packcli.dem.runner import execute
+
+    r = _render(dem_case)
+    monkeypatch.setenv("PATH", str(tmp_path / "empty"))
+    st = execute(r, tmp_path)
+    assert st.status == "failed" and st.failure == "binary_missing"
+    assert "not found" in st.message
+    assert (tmp_path / r.run_id / "status.json").exists()
+
+
+def test_lost_atoms(tmp_path, dem_case, liggghts):
+    from packcli.dem.runner import execute
+
+    r = _render(dem_case)
+    deck = r.files["in.deck"].decode()
+    # take the floor away: the poured particles fall out of the box
+    r.files["in.deck"] = "\n".join(l for l in deck.splitlines() if not l.startswith("fix wall_floor")).encode()
+    st = execute(r, tmp_path)
+    assert st.failure == "lost_atoms", (st.failure, st.message)
+    assert st.result == {}
+
+
+def test_error_line_is_a_crash(tmp_path, dem_case, liggghts):
+    from packcli.dem.runner import execute
+
+    r = _render(dem_case)
+    r.files["in.deck"] = r.files["in.deck"].replace(b"pair_coeff * *", b"pair_coeff * * nonsense")
+    st = execute(r, tmp_path)
+    assert st.failure == "crashed" and st.message.startswith("ERROR")
+
+
+def test_timeout_kills_the_process_group(tmp_path, dem_case, liggghts):
+    from packcli.dem.runner import execute
+
+    r = _render(dem_case, "tap", "1:1")
+    t0 = time.monotonic()
+    st = execute(r, tmp_path, timeout_s=1.0)
+    assert st.failure == "timeout"
+    assert time.monotonic() - t0 < 15
+    left = subprocess.run(["pgrep", "-f", f"{r.run_id}"], capture_output=True, text=True).stdout
+    assert left.strip() == ""
+
+
+def test_not_settled_is_a_result_state(tmp_path, dem_case, liggghts):
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import execute
+
+    r = _render(dem_case, settle_ke_ratio=1e-12, max_settle_time_s=1e-3)
+    st = execute(r, tmp_path, read_results=read_results)
+    assert st.status == "not_settled" and st.result == {}
+    assert "fill" in st.stages_not_settled
+
+
+def test_truncated_dump_gives_no_number(tmp_path, dem_runs):
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import RunStatus, collect
+
+    r, st = dem_runs("fill", "0:1")
+    src = dem_runs.base / st.run_id
+    dst = tmp_path / "run"
+    shutil.copytree(src, dst)
+    dump = (dst / "fill.dump").read_text().splitlines()
+    (dst / "fill.dump").write_text("\n".join(dump[: len(dump) // 2]) + "\n")
+    out = collect(RunStatus(st.run_id, "finished"), dst, r.meta, read_results)
+    assert out.status == "failed" and out.failure == "truncated_dump" and out.result == {}
+
+
+def test_partial_folder_is_never_taken_as_finished(tmp_path, dem_case, liggghts):
+    from packcli.dem.runner import execute, load_status
+
+    r = _render(dem_case)
+    # a sweep killed mid-run leaves a .partial folder and no final folder
+    (tmp_path / f".{r.run_id}.partial").mkdir()
+    (tmp_path / f".{r.run_id}.partial" / "stdout.txt").write_text("half")
+    assert load_status(tmp_path / r.run_id) is None
+    st = execute(r, tmp_path)
+    assert st.ok and not st.cached
+    assert not (tmp_path / f".{r.run_id}.partial").exists()
