@@ -2,7 +2,6 @@
 
 import os
 import shutil
-import subprocess
 import time
 
 import pytest
@@ -138,8 +137,18 @@ def test_timeout_kills_the_process_group(tmp_path, dem_case, liggghts):
     st = execute(r, tmp_path, timeout_s=1.0)
     assert st.failure == "timeout"
     assert time.monotonic() - t0 < 15
-    left = subprocess.run(["pgrep", "-f", f"{r.run_id}"], capture_output=True, text=True).stdout
-    assert left.strip() == ""
+    # no process is left working in the run's folder
+    time.sleep(0.3)
+    left = []
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                cwd = os.readlink(f"/proc/{pid}/cwd")
+            except OSError:
+                continue
+            if r.run_id in cwd:
+                left.append(pid)
+    assert left == []
 
 
 def test_not_settled_is_a_result_state(tmp_path, dem_case, liggghts):

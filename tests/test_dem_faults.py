@@ -1,0 +1,98 @@
+"""Faults a real LIGGGHTS run cannot be made to produce on demand, provoked with a fake binary
+(a shell script standing in for liggghts): a segfault, NaN and runaway energies, a hang that
+must be killed with its children. Plus the CLI's handling of a missing binary."""
+
+import json
+import os
+import stat
+import subprocess
+import time
+
+import pytest
+
+from packcli.dem.render import render
+from packcli.dem.runner import execute
+from packcli.dem.setup import build_setup
+
+
+def _fake(tmp_path, body):
+    p = tmp_path / "fake-liggghts"
+    p.write_text("#!/bin/sh\n" + body + "\n")
+    p.chmod(p.stat().st_mode | stat.S_IEXEC)
+    return str(p)
+
+
+@pytest.fixture
+def rendered(dem_case):
+    return render(build_setup(dem_case, "0:1", "fill", resolution="quick"), "fake")
+
+
+def test_segfault_is_a_crash(tmp_path, monkeypatch, rendered):
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, 'echo "LIGGGHTS (Version fake)"; kill -SEGV $$'))
+    st = execute(rendered, tmp_path / "runs")
+    assert st.failure == "crashed" and "SIGSEGV" in st.message
+
+
+def test_nan_energy_is_an_explosion(tmp_path, monkeypatch, rendered):
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, 'echo "PACKCLI chunk fill 100 nan 10 0"; echo "PACKCLI done"'))
+    st = execute(rendered, tmp_path / "runs")
+    assert st.failure == "exploded" and "nan" in st.message.lower()
+
+
+def test_runaway_energy_is_an_explosion(tmp_path, monkeypatch, rendered):
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, 'echo "PACKCLI chunk fill 100 1.0e+30 10 0"; echo "PACKCLI done"'))
+    st = execute(rendered, tmp_path / "runs")
+    assert st.failure == "exploded"
+
+
+def test_hang_is_killed_with_its_children(tmp_path, monkeypatch, rendered):
+    marker = tmp_path / "child.pid"
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, f"sleep 300 & echo $! > {marker}; wait"))
+    t0 = time.monotonic()
+    st = execute(rendered, tmp_path / "runs", timeout_s=1.0)
+    assert st.failure == "timeout" and time.monotonic() - t0 < 10
+    child = int(marker.read_text())
+    time.sleep(0.3)
+    assert not _alive(child)
+
+
+def _alive(pid: int) -> bool:
+    """True if the process runs (a zombie waiting for its reaper counts as dead)."""
+    try:
+        with open(f"/proc/{pid}/status") as fh:
+            state = next(l for l in fh if l.startswith("State:"))
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return " Z " not in state and "zombie" not in state
+
+
+def test_deck_without_end_marker_is_not_finished(tmp_path, monkeypatch, rendered):
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, 'echo "PACKCLI chunk fill 100 1e-20 10 0"'))
+    st = execute(rendered, tmp_path / "runs")
+    assert st.status == "failed" and "did not reach its end" in st.message
+
+
+def test_timeout_and_missing_binary_are_retried_next_time(tmp_path, monkeypatch, rendered):
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", str(tmp_path / "nonexistent"))
+    first = execute(rendered, tmp_path / "runs")
+    assert first.failure == "binary_missing"
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, 'echo "PACKCLI done"'))
+    second = execute(rendered, tmp_path / "runs")
+    assert not second.cached and second.status == "finished"
+
+
+def test_cli_run_reports_missing_binary(tmp_path, monkeypatch, runner):
+    from conftest import DEM_CASE
+    from packcli.cli import main
+
+    out = tmp_path / "run"
+    res = runner.invoke(main, ["render", str(DEM_CASE), "--experiment", "fill", "--mixture", "1:1", "--resolution",
+                               "quick", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "dt =" in res.output and "Rayleigh" in res.output  # the scaling is printed
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", "no-such-liggghts")
+    res = runner.invoke(main, ["run", str(out), "--quiet"])
+    assert res.exit_code == 1
+    assert "binary_missing" in res.output
+    st = json.loads((out / "status.json").read_text())
+    assert st["failure"] == "binary_missing" and st["result"] == {}

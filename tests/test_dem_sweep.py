@@ -1,0 +1,70 @@
+"""packcli sweep end to end with the real binary, then compare --model dem on its table."""
+
+import json
+import shutil
+
+import pandas as pd
+import pytest
+
+from packcli.cli import main
+
+pytestmark = pytest.mark.liggghts
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory, liggghts):
+    from click.testing import CliRunner
+    from conftest import DEM_CASE
+
+    case = tmp_path_factory.mktemp("sweep") / "case"
+    shutil.copytree(DEM_CASE, case)
+    runner = CliRunner()
+    res = runner.invoke(main, ["sweep", str(case), "--experiments", "tap", "--mixtures", "1:0,0:1",
+                               "--resolution", "quick", "--jobs", "2", "--quiet"])
+    return case, res
+
+
+def test_sweep_writes_tables_and_manifest(swept):
+    case, res = swept
+    assert res.exit_code == 0, res.output
+    folder = case / "results" / "dem" / "baseline" / "quick"
+    results = pd.read_csv(folder / "results.csv")
+    assert set(results.mixture) == {"1:0", "0:1"}
+    assert {"bulk_pf", "tap_pf", "hausner_ratio"} <= set(results.observable)
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert len(manifest["runs"]) == 2 and all(r["status"] == "finished" for r in manifest["runs"])
+    runs = pd.read_csv(folder / "runs.csv")
+    assert (runs.status == "finished").all()
+
+
+def test_second_sweep_is_all_cached(swept):
+    from click.testing import CliRunner
+
+    case, _ = swept
+    res = CliRunner().invoke(main, ["sweep", str(case), "--experiments", "tap", "--mixtures", "1:0,0:1",
+                                    "--resolution", "quick", "--quiet", "--json"])
+    assert res.exit_code == 0
+    manifest = json.loads((case / "results" / "dem" / "baseline" / "quick" / "manifest.json").read_text())
+    assert all(r["cached"] for r in manifest["runs"])
+
+
+def test_compare_reads_the_sweep(swept, tmp_path):
+    from click.testing import CliRunner
+
+    case, _ = swept
+    res = CliRunner().invoke(main, ["compare", str(case), "--model", "dem:resolution=quick", "--no-plot",
+                                    "-o", str(tmp_path / "cmp"), "--json"])
+    assert res.exit_code == 0, res.output
+    doc = json.loads(res.output)
+    m = doc["models"]["dem:resolution=quick"]["tap_pf"]
+    assert m["n"] == 2
+
+
+def test_compare_without_a_sweep_says_what_to_do(tmp_path):
+    from click.testing import CliRunner
+    from conftest import DEM_CASE
+
+    case = tmp_path / "case"
+    shutil.copytree(DEM_CASE, case)
+    res = CliRunner().invoke(main, ["compare", str(case), "--model", "dem", "--no-plot", "-o", str(tmp_path / "o")])
+    assert res.exit_code == 2 and "packcli sweep" in res.output + (res.stderr or "")
