@@ -1,6 +1,5 @@
 """LPM, CPM and the wall correction against limits and published values."""
 
-import math
 
 import numpy as np
 import pytest

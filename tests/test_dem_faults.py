@@ -3,9 +3,7 @@
 must be killed with its children. Plus the CLI's handling of a missing binary."""
 
 import json
-import os
 import stat
-import subprocess
 import time
 
 import pytest

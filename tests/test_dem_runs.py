@@ -186,3 +186,22 @@ def test_partial_folder_is_never_taken_as_finished(tmp_path, dem_case, liggghts)
     st = execute(r, tmp_path)
     assert st.ok and not st.cached
     assert not (tmp_path / f".{r.run_id}.partial").exists()
+
+
+def test_cohesive_powder_arches_over_a_narrow_orifice(tmp_path, dem_case, liggghts):
+    # measured: SJKR cohesion 3e5 J/m3 with a 4-diameter orifice holds ~95 % of the powder in the
+    # funnel; the run is recorded as no flow with the fraction that passed, and gives no angle
+    import dataclasses
+
+    from packcli.dem.experiments import read_results
+    from packcli.dem.profile import Profile
+    from packcli.dem.render import render
+    from packcli.dem.runner import execute
+    from packcli.dem.setup import build_setup
+
+    c = dataclasses.replace(dem_case.dem.contact, cohesion_energy_density=3e5, wall_cohesion_energy_density=3e5)
+    s = dataclasses.replace(dem_case.dem, contact=c, repose={**dem_case.dem.repose, "orifice_diameters": 4.0})
+    r = render(build_setup(dem_case, "0:1", "repose", resolution="quick", settings=s), Profile.from_env().version())
+    st = execute(r, tmp_path, read_results=read_results, timeout_s=600)
+    assert st.failure == "no_flow", (st.status, st.failure, st.message)
+    assert st.result["passed_fraction"] < 0.5 and "repose_deg" not in st.result

@@ -7,7 +7,6 @@ for bad input and 1 for failed calculations. No traceback reaches the user.
 from __future__ import annotations
 
 import functools
-import json
 import sys
 
 import click
@@ -186,13 +185,17 @@ RESOLUTION = click.Choice(["quick", "default", "fine"])
 class Progress:
     """One status line on stderr while LIGGGHTS runs; silent when not a TTY or with --quiet."""
 
-    def __init__(self, quiet: bool):
+    def __init__(self, quiet: bool, stages: list[str] | None = None, cap_steps: int | None = None):
         self.on = not quiet and sys.stderr.isatty()
-        self.prefix = ""
+        self.stages = stages or []
+        self.cap = cap_steps
 
     def stage(self, run_id, stage, step, ke):
-        if self.on:
-            click.echo(f"\r{self.prefix}{run_id[:40]:<40} {stage:<8} step {step:>9} KE {ke:.2e} J   ", err=True, nl=False)
+        if not self.on:
+            return
+        where = f"stage {self.stages.index(stage) + 1}/{len(self.stages)} {stage}" if stage in self.stages else stage
+        cap = f"/{self.cap}" if self.cap else ""
+        click.echo(f"\r{run_id[:36]:<36} {where:<18} step {step}{cap} KE {ke:.2e} J    ", err=True, nl=False)
 
     def run_done(self, rendered, st, done, total):
         if self.on:
@@ -244,9 +247,14 @@ def render(case, experiment, mixture, out_dir, resolution, seed, mpi):
 @handle_errors
 def run(folder, timeout_s, mpi, force, quiet, as_json):
     """Run a rendered folder with LIGGGHTS; writes status.json (and result.json). Exit 1 if it failed."""
-    from .workflows import run_run
+    from .workflows import _meta_of, run_run
 
-    prog = Progress(quiet)
+    meta = _meta_of(folder)
+    taps = int(meta.get("protocol", {}).get("taps", 0) or 0)
+    stages = {"repose": ["heap"]}.get(meta["experiment"], ["fill"] + [f"tap{i}" for i in range(1, taps + 1)])
+    # planned steps: the time cap of every stage (the settle gate usually stops far earlier)
+    cap = len(stages) * meta["max_chunks"] * meta["chunk_steps"]
+    prog = Progress(quiet, stages, cap)
     st = run_run(folder, timeout_s=timeout_s, mpi=mpi, force=force, on_progress=prog.stage)
     prog.close()
     if as_json:

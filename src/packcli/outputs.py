@@ -3,7 +3,6 @@ observable. Output folders are named by slugs, never by raw model specs (no colo
 
 from __future__ import annotations
 
-import json
 import re
 from pathlib import Path
 

@@ -162,11 +162,7 @@ def _load_powders(raw, f, root) -> dict[str, Powder]:
     if not tab:
         raise InputError("needs at least one powder", file=f, field="powders")
     out = {}
-    for name, spec in tab.items():
-        fld = f"powders.{name}"
-        v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
-        if not isinstance(spec, dict):
-            raise InputError("must be a table", file=f, field=fld)
+    for name, spec, fld in v.named_tables(tab, "powders", file=f):
         v.check_keys(spec, {"description", "psd"}, file=f, field=fld)
         desc = v.get_str(spec, "description", file=f, field=fld, default="")
         psd_spec = v.get_table(spec, "psd", file=f, field=fld)
@@ -278,11 +274,7 @@ def _load_models(raw, f, root, case: Case):
         d = v.get_table(models, "desmond", file=f, field="models")
         v.check_keys(d, {"constants", "moments_table", "constant_sets"}, file=f, field="models.desmond")
         sets = v.get_table(d, "constant_sets", file=f, field="models.desmond")
-        for name, cs in sets.items():
-            fld = f"models.desmond.constant_sets.{name}"
-            v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
-            if not isinstance(cs, dict):
-                raise InputError("must be a table", file=f, field=fld)
+        for name, cs, fld in v.named_tables(sets, "models.desmond.constant_sets", file=f):
             v.check_keys(cs, {"phi_star", "c1", "c2", "delta_max", "source"}, file=f, field=fld)
             case.desmond_constants[name] = DesmondConstants(
                 name,
@@ -301,11 +293,7 @@ def _load_models(raw, f, root, case: Case):
         if mt is not None:
             case.moments_table = read_moments_table(root / mt, case.mixtures)
     tables = v.get_table(models, "tables", file=f, field="models", default={})
-    for name, spec in tables.items():
-        fld = f"models.tables.{name}"
-        v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
-        if not isinstance(spec, dict):
-            raise InputError("must be a table", file=f, field=fld)
+    for name, spec, fld in v.named_tables(tables, "models.tables", file=f):
         v.check_keys(spec, {"file", "description"}, file=f, field=fld)
         path = root / v.get_str(spec, "file", file=f, field=fld)
         data = read_observations(path, case.mixtures)
@@ -316,11 +304,7 @@ def _load_models(raw, f, root, case: Case):
 def _load_experiments(raw, f) -> dict:
     tab = v.get_table(raw, "experiments", file=f, field="", default={})
     out = {}
-    for name, spec in tab.items():
-        fld = f"experiments.{name}"
-        v.check_text(name, file=f, field=fld, pattern=v.NAME_RE)
-        if not isinstance(spec, dict):
-            raise InputError("must be a table", file=f, field=fld)
+    for name, spec, fld in v.named_tables(tab, "experiments", file=f):
         out[name] = {k: v.get_number(spec, k, file=f, field=fld) for k in spec}
     rep = out.get("repose")
     if rep is not None:

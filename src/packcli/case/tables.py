@@ -24,7 +24,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..observables import OBSERVABLES
-from .validate import LABEL_RE, check_text
+from .validate import check_text
 
 
 def _open_rows(path: Path, *, required, optional=(), file_label=None):

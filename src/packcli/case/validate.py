@@ -103,3 +103,14 @@ def check_keys(table: dict, allowed, *, file, field):
         if k not in allowed:
             raise InputError(f"unknown key {k!r} (allowed: {', '.join(sorted(allowed))})",
                              file=file, field=_path(field, k))
+
+
+def named_tables(table: dict, prefix: str, *, file):
+    """Yield (name, sub-table, dotted field) for a table of named sub-tables, each name an
+    identifier and each value a table."""
+    for name, spec in table.items():
+        fld = f"{prefix}.{name}"
+        check_text(name, file=file, field=fld, pattern=NAME_RE)
+        if not isinstance(spec, dict):
+            raise InputError("must be a table", file=file, field=fld)
+        yield name, spec, fld

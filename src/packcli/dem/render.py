@@ -7,7 +7,6 @@ LIGGGHTS has a ``shell`` command, so no free string may ever reach it.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import re
 from dataclasses import dataclass, field

@@ -178,7 +178,20 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
 def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     """Read a finished run's results; an unreadable output or a physical no-result (no flow)
     turns the run into a failure with its class, never into a number."""
-    if st.status != "finished" or read_results is None:
+    if read_results is None or st.status not in ("finished", "not_settled"):
+        return st
+    if st.status == "not_settled":
+        # an arched funnel can keep jiggling (cohesive contacts) and never close its gate: look
+        # whether it is a no-flow outcome; an unsettled run never gives a number either way
+        try:
+            read_results(Path(folder), meta)
+        except PackcliError as exc:
+            if getattr(exc, "failure", None) == "no_flow":
+                st.status, st.failure = "failed", "no_flow"
+                st.message = f"{exc} (and still moving when the time cap ended it)"
+                st.result = getattr(exc, "result", {}) or {}
+        except Exception:
+            pass
         return st
     try:
         st.result = read_results(Path(folder), meta)
@@ -247,7 +260,7 @@ def _report_progress(out_path: Path, seen: int, run_id: str, on_progress) -> int
     cut = chunk.rfind(b"\n") + 1
     text = chunk[:cut].decode(errors="replace")
     for m in _CHUNK.finditer(text):
-        stage, step, ke, atoms = m.group(1), int(m.group(2)), m.group(3), int(m.group(4))
+        stage, step, ke = m.group(1), int(m.group(2)), m.group(3)
         try:
             ke_v = float(ke)
         except ValueError:

@@ -122,7 +122,6 @@ def _mean_particle(classes, density):
     # number fractions from mass fractions: n_i ~ w_i / d_i^3
     n = [c.mass_fraction / c.diameter_m**3 for c in classes]
     tot = sum(n)
-    d_mean = sum(ni * c.diameter_m for ni, c in zip(n, classes)) / tot
     m_mean = sum(ni * math.pi / 6 * c.diameter_m**3 * density for ni, c in zip(n, classes)) / tot
     count_per_volume = sum(c.mass_fraction / (math.pi / 6 * c.diameter_m**3) for c in classes)
     # the settle gate's length: the mass-weighted mean diameter (the heavy particles' rattling
