@@ -130,3 +130,31 @@ def test_error_paths_one_line_exit_2(runner, tmp_path, args, expect):
 def test_missing_model_option_is_a_usage_error(runner):
     res = runner.invoke(main, ["compare", str(PAPER_CASE)])
     assert res.exit_code == 2 and "--model" in res.stderr
+
+
+@pytest.mark.parametrize("args, expect, code", [
+    (["render", str(DATA / "dem_case"), "--experiment", "tap", "--mixture", "9:9", "-o", "{tmp}/r"],
+     "--mixture: '9:9' is not a mixture", 2),
+    (["run", "{tmp}"], "not a rendered run folder", 2),
+    (["analyse", "{tmp}"], "not a rendered run folder", 2),
+    (["sweep", str(DATA / "dem_case"), "--experiments", "pour"], "--experiments: unknown experiment 'pour'", 2),
+    (["sweep", str(DATA / "dem_case"), "--mixtures", "2:1"], "--mixtures: '2:1' is not a mixture", 2),
+])
+def test_dem_command_errors(runner, tmp_path, args, expect, code):
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    res = runner.invoke(main, args)
+    assert res.exit_code == code, (res.output, res.stderr)
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and expect in lines[0] and "Traceback" not in res.stderr
+
+
+def test_analyse_of_a_folder_without_dumps_is_a_read_error(runner, tmp_path):
+    res = runner.invoke(main, ["render", str(DATA / "dem_case"), "--experiment", "fill", "--mixture", "1:1",
+                               "--resolution", "quick", "-o", str(tmp_path / "r")])
+    assert res.exit_code == 0
+    res = runner.invoke(main, ["analyse", str(tmp_path / "r")])
+    assert res.exit_code == 1 and "dump file missing" in res.stderr
+    # render refuses to overwrite a folder with files in it
+    res = runner.invoke(main, ["render", str(DATA / "dem_case"), "--experiment", "fill", "--mixture", "1:1",
+                               "-o", str(tmp_path / "r")])
+    assert res.exit_code == 2 and "not empty" in res.stderr
