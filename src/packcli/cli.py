@@ -306,6 +306,10 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
     `packcli compare CASE --model dem` reads."""
     from .workflows import run_sweep
 
+    import signal
+
+    # SIGTERM (a CI job cancelled, kill PID) stops the sweep like Ctrl-C: its LIGGGHTS runs are killed
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     exps = [e.strip() for e in experiments.split(",") if e.strip()]
     mixes = [m.strip() for m in mixtures.split(",") if m.strip()] if mixtures else None
     prog = Progress(quiet)

@@ -31,6 +31,7 @@ from ..fileio import dumps, write_text
 from .profile import Profile
 
 STATUS_FILE = "status.json"
+PID_FILE = "liggghts.pid"
 RESULT_FILE = "result.json"
 # statuses that depend on the machine, not on the run: tried again next time
 RETRY = {"binary_missing", "timeout", "interrupted"}
@@ -110,6 +111,21 @@ def classify(stdout: str, returncode: int | None, explode_limit: float) -> tuple
     return "finished", None, ""
 
 
+def _kill_orphan(partial: Path):
+    """Kill the process group recorded in an interrupted run's folder, if it still runs there."""
+    try:
+        pid = int((partial / PID_FILE).read_text().split()[0])
+        cwd = os.readlink(f"/proc/{pid}/cwd")
+    except (OSError, ValueError, IndexError):
+        return
+    if Path(cwd.replace(" (deleted)", "")).name != partial.name:
+        return  # the pid was reused by an unrelated process
+    try:
+        os.killpg(pid, signal.SIGKILL)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
 def _kill_group(proc: subprocess.Popen):
     try:
         os.killpg(proc.pid, signal.SIGTERM)
@@ -125,8 +141,13 @@ def _kill_group(proc: subprocess.Popen):
         proc.wait()
 
 
+class Interrupted(PackcliError):
+    """The run was stopped from outside (Ctrl-C, SIGTERM, a cancelled sweep): no status is
+    written, its .partial folder stays, and the next sweep redoes it from scratch."""
+
+
 def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: float, explode_limit: float,
-                  on_progress=None) -> RunStatus:
+                  on_progress=None, cancel=None) -> RunStatus:
     """Run ``in.deck`` in ``folder`` (which already holds every input file) and classify."""
     folder = Path(folder)
     st = RunStatus(run_id, "failed", folder=str(folder))
@@ -144,6 +165,7 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
         except OSError as exc:
             st.failure, st.message = "binary_missing", f"cannot start {argv[0]}: {exc}"
             return st
+        (folder / PID_FILE).write_text(f"{proc.pid}\n")
         rc = None
         seen = 0
         try:
@@ -157,6 +179,9 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
                     _kill_group(proc)
                     rc = None
                     break
+                if cancel is not None and cancel.is_set():
+                    _kill_group(proc)
+                    raise Interrupted(f"{run_id}: interrupted")
                 if on_progress is not None:
                     seen = _report_progress(out_path, seen, run_id, on_progress)
         except BaseException:
@@ -205,7 +230,8 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
 
 
 def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: float = 3600.0,
-            force: bool = False, read_results=None, on_progress=None, explode_limit: float | None = None) -> RunStatus:
+            force: bool = False, read_results=None, on_progress=None, explode_limit: float | None = None,
+            cancel=None) -> RunStatus:
     """Run ``rendered`` (a RenderedRun) under ``base`` and return its status (cached if done)."""
     base = Path(base)
     final = base / rendered.run_id
@@ -217,6 +243,7 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
     profile = profile or Profile.from_env(rendered.setup.mpi)
     partial = base / f".{rendered.run_id}.partial"
     if partial.exists():
+        _kill_orphan(partial)  # a sweep killed with SIGKILL leaves its LIGGGHTS running
         shutil.rmtree(partial)
     partial.mkdir(parents=True)
     for name, content in rendered.files.items():
@@ -224,7 +251,7 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
     if explode_limit is None:
         explode_limit = _explode_limit(rendered.setup)
     st = run_in_folder(partial, rendered.run_id, profile=profile, timeout_s=timeout_s, explode_limit=explode_limit,
-                       on_progress=on_progress)
+                       on_progress=on_progress, cancel=cancel)
     st = collect(st, partial, rendered.meta, read_results)
     return _finish(st, partial, final)
 

@@ -11,8 +11,12 @@ reads. Layout under the case::
 
 from __future__ import annotations
 
+import fcntl
 import math
+import os
+import threading
 import time
+from contextlib import contextmanager
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +24,7 @@ from pathlib import Path
 import pandas as pd
 
 from .. import __version__
-from ..errors import InputError
+from ..errors import InputError, PackcliError
 from ..fileio import dumps, write_text
 from .experiments import OBSERVABLES, read_results
 from .profile import Profile
@@ -90,13 +94,52 @@ def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default"
     folder = sweep_dir(case, model, resolution)
     runs_dir = folder / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
+    with sweep_lock(folder):
+        return _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model,
+                           jobs, force, timeout_s, on_event)
+
+
+class SweepBusy(PackcliError):
+    """Another sweep holds the lock of this sweep folder."""
+
+
+@contextmanager
+def sweep_lock(folder: Path):
+    """One sweep per folder at a time: a second one refuses at once (the tables and manifest
+    are written by one process only). The lock is an flock, released by the kernel even when
+    the holder is killed with SIGKILL."""
+    path = Path(folder) / ".lock"
+    fh = open(path, "a+")
+    try:
+        fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        fh.seek(0)
+        who = fh.read().strip() or "another process"
+        fh.close()
+        raise SweepBusy(f"{folder}: another sweep is running on this folder ({who}); wait for it or stop it") from None
+    try:
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"pid {os.getpid()}\n")
+        fh.flush()
+        yield
+    finally:
+        fcntl.flock(fh, fcntl.LOCK_UN)
+        fh.close()
+
+
+def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model, jobs, force,
+                timeout_s, on_event):
     statuses = {}
+    cancel = threading.Event()
 
     def one(r):
-        return execute(r, runs_dir, profile=profile, timeout_s=timeout_s, force=force, read_results=read_results)
+        return execute(r, runs_dir, profile=profile, timeout_s=timeout_s, force=force, read_results=read_results,
+                       cancel=cancel)
 
     t0 = time.monotonic()
-    with ThreadPoolExecutor(max_workers=max(1, int(jobs))) as pool:
+    pool = ThreadPoolExecutor(max_workers=max(1, int(jobs)))
+    try:
         futs = {pool.submit(one, r): r for r in rendered}
         for fut in as_completed(futs):
             r = futs[fut]
@@ -104,6 +147,12 @@ def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default"
             statuses[r.run_id] = st
             if on_event:
                 on_event(r, st, len(statuses), len(rendered))
+    except BaseException:
+        # Ctrl-C / SIGTERM: stop every LIGGGHTS of this sweep; finished runs are already in place
+        cancel.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
     runs = [statuses[r.run_id] for r in rendered]
     table = runs_table(rendered, runs)
     results = aggregate(table)
