@@ -148,6 +148,10 @@ def read_psd_table(path_str: str, basis: str, *, base_dir, file, field):
     cum = np.array([_number(r["cumulative"], label=str(path), lineno=n, col="cumulative") for n, r in rows])
     if np.any(sizes <= 0) or np.any(np.diff(sizes) <= 0):
         raise InputError("size_um must be positive and strictly increasing", file=str(path))
+    from ..particles.psd import MAX_SIZE_UM
+
+    if sizes.max() > MAX_SIZE_UM or sizes.min() < 1e-3:
+        raise InputError(f"size_um must lie between 0.001 and {MAX_SIZE_UM:g} um", file=str(path))
     if np.any(np.diff(cum) < 0) or cum[0] < 0:
         raise InputError("cumulative must be non-negative and non-decreasing", file=str(path))
     top = 100.0 if cum[-1] > 1.0 + 1e-9 else 1.0
