@@ -158,3 +158,26 @@ def test_analyse_of_a_folder_without_dumps_is_a_read_error(runner, tmp_path):
     res = runner.invoke(main, ["render", str(DATA / "dem_case"), "--experiment", "fill", "--mixture", "1:1",
                                "-o", str(tmp_path / "r")])
     assert res.exit_code == 2 and "not empty" in res.stderr
+
+
+def test_case_makefile_reruns_only_what_changed(tmp_path):
+    """make with real file dependencies: a second make does nothing; touching the measurements
+    reruns the comparison, not the sweep (here only the analytic target, no LIGGGHTS needed)."""
+    import shutil
+    import subprocess
+
+    case = tmp_path / "case"
+    shutil.copytree(PAPER_CASE, case, ignore=shutil.ignore_patterns("results"))
+    target = "results/compare-analytic/metrics.json"
+    first = subprocess.run(["make", "-C", str(case), target], capture_output=True, text=True)
+    assert first.returncode == 0, first.stderr
+    assert "packcli compare" in first.stdout
+    again = subprocess.run(["make", "-C", str(case), target], capture_output=True, text=True)
+    assert "packcli" not in again.stdout and "up to date" in again.stdout
+    import os
+    import time
+
+    time.sleep(1.1)
+    os.utime(case / "measurements.csv")
+    third = subprocess.run(["make", "-C", str(case), target], capture_output=True, text=True)
+    assert "packcli compare" in third.stdout

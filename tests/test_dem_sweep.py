@@ -68,3 +68,21 @@ def test_compare_without_a_sweep_says_what_to_do(tmp_path):
     shutil.copytree(DEM_CASE, case)
     res = CliRunner().invoke(main, ["compare", str(case), "--model", "dem", "--no-plot", "-o", str(tmp_path / "o")])
     assert res.exit_code == 2 and "packcli sweep" in res.output + (res.stderr or "")
+
+
+def test_dask_local_cluster_gives_the_same_table(swept, tmp_path):
+    """The same sweep through a dask LocalCluster (real worker processes, real LIGGGHTS) gives the
+    same results table as the local executor."""
+    from click.testing import CliRunner
+
+    case, _ = swept
+    local = pd.read_csv(case / "results" / "dem" / "baseline" / "quick" / "results.csv")
+    other = tmp_path / "case"
+    shutil.copytree(case, other, ignore=shutil.ignore_patterns("results"))
+    res = CliRunner().invoke(main, ["sweep", str(other), "--experiments", "tap", "--mixtures", "1:0,0:1",
+                                    "--resolution", "quick", "--executor", "dask", "--jobs", "2", "--quiet"])
+    assert res.exit_code == 0, res.output
+    viadask = pd.read_csv(other / "results" / "dem" / "baseline" / "quick" / "results.csv")
+    pd.testing.assert_frame_equal(local.drop(columns="sem"), viadask.drop(columns="sem"))
+    manifest = json.loads((other / "results" / "dem" / "baseline" / "quick" / "manifest.json").read_text())
+    assert not any(r["cached"] for r in manifest["runs"])  # really computed on the workers

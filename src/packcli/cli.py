@@ -12,7 +12,7 @@ import sys
 import click
 
 from . import __version__
-from .errors import PackcliError, one_line
+from .errors import InputError, PackcliError, one_line
 
 
 class PackcliClickError(click.ClickException):
@@ -299,9 +299,13 @@ def analyse(folder, as_json):
 @click.option("--force", is_flag=True, help="Rerun finished runs.")
 @click.option("--timeout", "timeout_s", type=float, default=3600.0, show_default=True, help="Wall-clock limit per run, s.")
 @click.option("--quiet", is_flag=True, help="No progress lines.")
+@click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
+              help="local: a pool of --jobs runs on this machine; dask: a dask.distributed cluster.")
+@click.option("--scheduler", default=None, help="dask scheduler address (tcp://host:8786); none = a local cluster.")
 @json_option
 @handle_errors
-def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force, timeout_s, quiet, as_json):
+def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force, timeout_s, quiet, executor, scheduler,
+          as_json):
     """Render, run (cached) and analyse DEM runs over the case's mixtures; writes results.csv that
     `packcli compare CASE --model dem` reads."""
     from .workflows import run_sweep
@@ -313,8 +317,10 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
     exps = [e.strip() for e in experiments.split(",") if e.strip()]
     mixes = [m.strip() for m in mixtures.split(",") if m.strip()] if mixtures else None
     prog = Progress(quiet)
+    if scheduler and executor != "dask":
+        raise PackcliClickError(InputError("--scheduler goes with --executor dask", field="--scheduler"))
     c, res = run_sweep(case, exps, mixes, resolution=resolution, replicates=replicates, jobs=jobs, mpi=mpi,
-                       force=force, timeout_s=timeout_s, on_event=prog.run_done)
+                       force=force, timeout_s=timeout_s, on_event=prog.run_done, executor=executor, scheduler=scheduler)
     prog.close()
     if as_json:
         _dump({"folder": str(res.folder), "results": res.results.to_dict(orient="records"),

@@ -83,7 +83,8 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
 
 
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
-              force=False, timeout_s=3600.0, settings=None, model="baseline", on_event=None) -> SweepResult:
+              force=False, timeout_s=3600.0, settings=None, model="baseline", on_event=None,
+              executor: str = "local", scheduler: str | None = None) -> SweepResult:
     profile = Profile.from_env(mpi)
     try:
         version = profile.version()
@@ -94,9 +95,11 @@ def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default"
     folder = sweep_dir(case, model, resolution)
     runs_dir = folder / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
+    if executor not in ("local", "dask"):
+        raise InputError(f"must be local or dask (got {executor!r})", field="--executor")
     with sweep_lock(folder):
         return _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model,
-                           jobs, force, timeout_s, on_event)
+                           jobs, force, timeout_s, on_event, executor, scheduler)
 
 
 class SweepBusy(PackcliError):
@@ -128,16 +131,57 @@ def sweep_lock(folder: Path):
         fh.close()
 
 
+def _dask_task(rendered, runs_dir, timeout_s, force, mpi):
+    """One run on a dask worker: the worker runs LIGGGHTS in the run folder (shared file system)
+    and returns the run's status."""
+    return execute(rendered, Path(runs_dir), profile=Profile.from_env(mpi), timeout_s=timeout_s, force=force,
+                   read_results=read_results)
+
+
+def _run_dask(rendered, runs_dir, timeout_s, force, mpi, scheduler, jobs, statuses, on_event):
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+    except ImportError:
+        raise InputError("needs dask.distributed: pip install 'packcli[dask]'", field="--executor") from None
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout="30s")
+    else:  # no scheduler given: a local cluster of `jobs` single-threaded workers
+        cluster = LocalCluster(n_workers=max(1, int(jobs)), threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    futs = {}
+    try:
+        for r in rendered:
+            futs[client.submit(_dask_task, r, str(runs_dir), timeout_s, force, mpi, key=f"packcli-{r.run_id}",
+                               pure=False)] = r
+        for fut in dask_completed(list(futs)):
+            r = futs[fut]
+            statuses[r.run_id] = fut.result()
+            if on_event:
+                on_event(r, statuses[r.run_id], len(statuses), len(rendered))
+    except BaseException:
+        client.cancel(list(futs))
+        raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model, jobs, force,
-                timeout_s, on_event):
+                timeout_s, on_event, executor="local", scheduler=None):
     statuses = {}
     cancel = threading.Event()
+    t0 = time.monotonic()
+    if executor == "dask":
+        _run_dask(rendered, runs_dir, timeout_s, force, profile.mpi, scheduler, jobs, statuses, on_event)
+        return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0)
 
     def one(r):
         return execute(r, runs_dir, profile=profile, timeout_s=timeout_s, force=force, read_results=read_results,
                        cancel=cancel)
 
-    t0 = time.monotonic()
     pool = ThreadPoolExecutor(max_workers=max(1, int(jobs)))
     try:
         futs = {pool.submit(one, r): r for r in rendered}
@@ -153,6 +197,10 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
+    return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0)
+
+
+def _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0):
     runs = [statuses[r.run_id] for r in rendered]
     table = runs_table(rendered, runs)
     results = aggregate(table)
