@@ -86,3 +86,31 @@ def test_dask_local_cluster_gives_the_same_table(swept, tmp_path):
     pd.testing.assert_frame_equal(local.drop(columns="sem"), viadask.drop(columns="sem"))
     manifest = json.loads((other / "results" / "dem" / "baseline" / "quick" / "manifest.json").read_text())
     assert not any(r["cached"] for r in manifest["runs"])  # really computed on the workers
+
+
+def test_sweep_goes_on_past_a_failed_run_and_lists_it(tmp_path, monkeypatch, liggghts):
+    """One deck crashes (a stand-in binary fails it; the others run the real LIGGGHTS): the sweep
+    finishes the rest, lists the failure with its class, and the table has no number for it."""
+    import os
+    import stat
+    from click.testing import CliRunner
+    from conftest import DEM_CASE
+
+    real = shutil.which("liggghts")
+    wrapper = tmp_path / "liggghts-wrapper"
+    wrapper.write_text(f'#!/bin/sh\nif grep -q "mixture 1-1" in.deck; then echo "ERROR: provoked failure"; exit 1; fi\n'
+                       f'exec {real} "$@"\n')
+    wrapper.chmod(wrapper.stat().st_mode | stat.S_IEXEC)
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", str(wrapper))
+    case = tmp_path / "case"
+    shutil.copytree(DEM_CASE, case)
+    res = CliRunner().invoke(main, ["sweep", str(case), "--experiments", "tap", "--mixtures", "1:0,1:1,0:1",
+                                    "--resolution", "quick", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "1 failed" in res.output and "FAILED tap-1-1" in res.output and "crashed" in res.output
+    table = pd.read_csv(case / "results" / "dem" / "baseline" / "quick" / "results.csv")
+    mixed = table[(table.mixture == "1:1") & (table.observable == "tap_pf")].iloc[0]
+    assert mixed.n == 0 and mixed.n_failed == 1 and mixed.value != mixed.value  # NaN: no number
+    others = table[(table.mixture != "1:1") & table.observable.isin(["bulk_pf", "tap_pf"])]
+    assert len(others) == 4 and (others.n == 1).all()
+    os.environ.pop("PACKCLI_LIGGGHTS", None)

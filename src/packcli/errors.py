@@ -41,4 +41,8 @@ class CalculationFailed(PackcliError):
 
 
 class ReadError(PackcliError):
-    """An output file (dump, log) could not be read: truncated, garbled or missing."""
+    """A dump or log could not be read: truncated, garbled or missing. Given to a command as its
+    input (``packcli analyse``) that is bad input, exit status 2; inside a run it becomes the
+    run's ``truncated_dump`` status instead."""
+
+    exit_code = 2
