@@ -187,3 +187,47 @@ def test_case_makefile_reruns_only_what_changed(tmp_path):
     os.utime(case / "measurements.csv")
     third = subprocess.run(["make", "-C", str(case), target], capture_output=True, text=True)
     assert "packcli compare" in third.stdout
+
+
+def test_no_flow_is_an_outcome_not_a_number(runner, tmp_path):
+    m = tmp_path / "m.csv"
+    m.write_text("mixture,observable,value,uncertainty\n8:0,repose_deg,no_flow,\n0:8,repose_deg,25.4,1.59\n")
+    res = runner.invoke(main, ["compare", str(PAPER_CASE), "--measurements", str(m), "--model", "table:edem",
+                               "--no-plot", "-o", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 0, res.stderr
+    doc = json.loads(res.output)
+    assert doc["models"]["table:edem"]["repose_deg"]["n"] == 1  # the number-less point is not in the metrics
+    assert doc["outcomes"] == [{"model": "table:edem", "mixture": "8:0", "observable": "repose_deg",
+                                "measured": "no_flow", "predicted": "43.02", "agree": False}]
+    bad = tmp_path / "bad.csv"
+    bad.write_text("mixture,observable,value\n8:0,tap_pf,no_flow\n")
+    res = runner.invoke(main, ["compare", str(PAPER_CASE), "--measurements", str(bad), "--model", "table:edem",
+                               "-o", str(tmp_path / "o2")])
+    assert res.exit_code == 2 and "not a number ('no_flow')" in res.stderr
+
+
+def test_dem_model_reports_no_flow_outcome(tmp_path):
+    import shutil
+
+    import pandas as pd
+
+    from packcli.case.loader import load_case
+    from packcli.compare import compare
+    from packcli.models.registry import parse_model
+
+    case_dir = tmp_path / "case"
+    shutil.copytree(DATA / "dem_case", case_dir)
+    (case_dir / "m.csv").write_text("mixture,observable,value,uncertainty\n0:1,repose_deg,no_flow,\n1:0,tap_pf,0.6,\n")
+    out = case_dir / "results" / "dem" / "baseline" / "quick"
+    out.mkdir(parents=True)
+    pd.DataFrame([{"mixture": "1:0", "experiment": "tap", "observable": "tap_pf", "value": 0.61, "sem": 0.01, "n": 2,
+                   "n_failed": 0},
+                  {"mixture": "0:1", "experiment": "repose", "observable": "repose_deg", "value": float("nan"),
+                   "sem": float("nan"), "n": 0, "n_failed": 2}]).to_csv(out / "results.csv", index=False)
+    pd.DataFrame([{"experiment": "repose", "mixture": "0:1", "failure": "no_flow"}] * 2).to_csv(out / "runs.csv",
+                                                                                               index=False)
+    case = load_case(case_dir, [case_dir / "m.csv"])
+    c = compare(case, [parse_model("dem:resolution=quick")])
+    assert c.outcomes == [{"model": "dem:resolution=quick", "mixture": "0:1", "observable": "repose_deg",
+                           "measured": "no_flow", "predicted": "no_flow", "agree": True}]
+    assert c.metrics["dem:resolution=quick"]["tap_pf"]["n"] == 1

@@ -25,6 +25,7 @@ class Comparison:
     metrics: dict  # model -> observable -> metric -> value
     models: list[str]
     case_id: str
+    outcomes: list = None  # measured outcomes that are not numbers (no flow), beside each model's
 
 
 def compare(case, models) -> Comparison:
@@ -33,11 +34,20 @@ def compare(case, models) -> Comparison:
     if meas.empty:
         raise InputError("the case has no measurements to compare with (measurements.files is empty)",
                          file=str(case.file), field="measurements.files")
-    frames = []
+    frames, outcomes = [], []
+    meas_out = meas[meas.outcome.astype(str) != ""] if "outcome" in meas else meas.iloc[0:0]
+    meas = meas[meas.outcome.astype(str) == ""] if "outcome" in meas else meas
     for model in models:
         pred = model.predict(case)
         if pred.empty:
             continue
+        for r in meas_out.itertuples():
+            p = pred[(pred.mixture == r.mixture) & (pred.observable == r.observable)]
+            said = "no prediction" if p.empty else (str(p.outcome.iloc[0]) if "outcome" in p and str(p.outcome.iloc[0])
+                                                    not in ("", "nan") else f"{p.value.iloc[0]:.2f}")
+            outcomes.append({"model": model.name, "mixture": r.mixture, "observable": r.observable,
+                             "measured": r.outcome, "predicted": said, "agree": said == r.outcome})
+        pred = pred[pred.value.notna()]
         pts = meas.merge(pred[["mixture", "observable", "value", "in_range", "anchored", "note"]],
                          on=["mixture", "observable"], suffixes=("_measured", "_predicted"))
         pts = pts.rename(columns={"value_measured": "measured", "value_predicted": "predicted",
@@ -61,7 +71,7 @@ def compare(case, models) -> Comparison:
     pts = pts[["model", "mixture", "x", "observable", "measured", "sigma", "predicted", "residual", "z",
                "in_range", "anchored", "flag", "note", "source", "converted_from"]].reset_index(drop=True)
     model_names = list(dict.fromkeys(m.name for m in models))
-    return Comparison(pts, {m: metrics_of(pts[pts.model == m]) for m in model_names}, model_names, case.id)
+    return Comparison(pts, {m: metrics_of(pts[pts.model == m]) for m in model_names}, model_names, case.id, outcomes)
 
 
 def _flag(z: float, in_range: bool, anchored: bool = False) -> str:
@@ -130,5 +140,9 @@ def format_table(c: Comparison) -> str:
                              f"{m['n'] - m['n_anchored']}: {m.get('rmse_excluding_anchored', float('nan')):.2f} {unit}")
             if m["n_out_of_range"]:
                 lines.append(f"  {obs}: {m['n_out_of_range']} of {m['n']} predictions outside the model's range")
+        for o in c.outcomes or []:
+            if o["model"] == model:
+                lines.append(f"  {o['mixture']} {o['observable']}: measured {o['measured']}, model {o['predicted']}"
+                             f" ({'agree' if o['agree'] else 'disagree'})")
         lines.append("")
     return "\n".join(lines).rstrip() + "\n"

@@ -27,6 +27,7 @@ def metrics_document(c, case) -> dict:
         "residual": "measured - predicted",
         "measurement_files": [str(p) for p in case.measurement_files],
         "models": c.metrics,
+        "outcomes": c.outcomes or [],
     }
 
 

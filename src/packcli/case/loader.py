@@ -235,7 +235,7 @@ def _load_measurements(files, mixtures, defaults, true_density) -> pd.DataFrame:
         df = read_observations(Path(p), mixtures)
         df["file"] = str(p)
         frames.append(df)
-    cols = ["mixture", "observable", "value", "uncertainty", "source", "line", "file", "converted_from"]
+    cols = ["mixture", "observable", "value", "uncertainty", "source", "line", "file", "converted_from", "outcome"]
     if not frames:
         return pd.DataFrame(columns=cols)
     df = pd.concat(frames, ignore_index=True)

@@ -9,7 +9,8 @@ Measurement schema (long format, one observation a row)::
     8:0,repose_deg,42.07,0.97,Section 3 text
 
 ``uncertainty`` is 1 sigma in the unit of ``value``; empty means the case's default for that
-observable. Lines starting with ``#`` are comments (use them for provenance).
+observable. A ``repose_deg`` value may be ``no_flow``: the powder did not flow out of the funnel
+(an outcome, not a number). Lines starting with ``#`` are comments (use them for provenance).
 """
 
 from __future__ import annotations
@@ -25,6 +26,10 @@ import pandas as pd
 from ..errors import InputError
 from ..observables import OBSERVABLES
 from .validate import check_text
+
+
+# outcomes that may stand in the value column instead of a number
+OUTCOMES = {"repose_deg": ("no_flow",)}
 
 
 def _open_rows(path: Path, *, required, optional=(), file_label=None):
@@ -97,9 +102,14 @@ def read_observations(path: Path, mixtures, *, file_label=None, require_uncertai
         if obs not in OBSERVABLES:
             raise InputError(f"line {lineno}: column observable: unknown observable {obs!r} "
                              f"(known: {', '.join(OBSERVABLES)})", file=label)
-        value = _number(r["value"], label=label, lineno=lineno, col="value")
         o = OBSERVABLES[obs]
-        if not (o.lo <= value <= o.hi):
+        outcome = ""
+        if r["value"].lower() in OUTCOMES.get(obs, ()):
+            # a physical outcome that is not a number (a powder that did not flow out of the funnel)
+            outcome, value = r["value"].lower(), math.nan
+        else:
+            value = _number(r["value"], label=label, lineno=lineno, col="value")
+        if not outcome and not (o.lo <= value <= o.hi):
             hint = " (packing fractions are fractions 0-1, not percent)" if o.is_packing_fraction and value > 1 else ""
             raise InputError(f"line {lineno}: column value: {value:g} outside {o.lo:g}..{o.hi:g} for {obs}{hint}",
                              file=label)
@@ -113,7 +123,7 @@ def read_observations(path: Path, mixtures, *, file_label=None, require_uncertai
         if key in seen:
             raise InputError(f"line {lineno}: duplicate observation of {obs} for mixture {mix}", file=label)
         seen.add(key)
-        recs.append(dict(mixture=mix, observable=obs, value=value, uncertainty=unc, source=source,
+        recs.append(dict(mixture=mix, observable=obs, value=value, uncertainty=unc, source=source, outcome=outcome,
                          line=lineno))
     return pd.DataFrame.from_records(recs)
 

@@ -46,6 +46,15 @@ class DemModel:
             for r in rows.drop_duplicates("mixture").itertuples():
                 recs.append(dict(mixture=r.mixture, observable=obs, value=float(r.value), sem=r.sem, n_runs=int(r.n),
                                  note=f"{int(r.n)} run(s)" + (f", {int(r.n_failed)} failed" if r.n_failed else "")))
+        # outcomes that are not numbers: every repose run of a mixture arched over the orifice
+        runs_path = path.parent / "runs.csv"
+        if runs_path.exists():
+            runs = pd.read_csv(runs_path)
+            rep = runs[runs.experiment == "repose"]
+            for mix, g in rep.groupby("mixture"):
+                if len(g) and (g.failure.fillna("") == "no_flow").all():
+                    recs.append(dict(mixture=mix, observable="repose_deg", value=float("nan"), outcome="no_flow",
+                                     note=f"{len(g)} run(s), all no flow"))
         if not recs:
             raise InputError(f"the DEM results at {path} hold no finished run", field="--model")
         return predictions(recs)
