@@ -302,10 +302,12 @@ def analyse(folder, as_json):
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
               help="local: a pool of --jobs runs on this machine; dask: a dask.distributed cluster.")
 @click.option("--scheduler", default=None, help="dask scheduler address (tcp://host:8786); none = a local cluster.")
+@click.option("--model", "model_name", default="baseline", show_default=True,
+              help="DEM model: CASE/models/NAME.toml (baseline = the case's [dem] table).")
 @json_option
 @handle_errors
 def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force, timeout_s, quiet, executor, scheduler,
-          as_json):
+          model_name, as_json):
     """Render, run (cached) and analyse DEM runs over the case's mixtures; writes results.csv that
     `packcli compare CASE --model dem` reads."""
     from .workflows import run_sweep
@@ -320,7 +322,8 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
     if scheduler and executor != "dask":
         raise PackcliClickError(InputError("--scheduler goes with --executor dask", field="--scheduler"))
     c, res = run_sweep(case, exps, mixes, resolution=resolution, replicates=replicates, jobs=jobs, mpi=mpi,
-                       force=force, timeout_s=timeout_s, on_event=prog.run_done, executor=executor, scheduler=scheduler)
+                       force=force, timeout_s=timeout_s, on_event=prog.run_done, executor=executor, scheduler=scheduler,
+                       model=model_name)
     prog.close()
     if as_json:
         _dump({"folder": str(res.folder), "results": res.results.to_dict(orient="records"),

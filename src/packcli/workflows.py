@@ -129,10 +129,12 @@ def run_analyse(folder):
 
 
 def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
-              force=False, timeout_s=3600.0, on_event=None, executor="local", scheduler=None):
+              force=False, timeout_s=3600.0, on_event=None, executor="local", scheduler=None, model="baseline"):
     from .dem import sweep
+    from .dem.models import load_model
 
     case = load_case(case_path)
+    m = load_model(case, model)
     return case, sweep.run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
                                  mpi=mpi, force=force, timeout_s=timeout_s, on_event=on_event, executor=executor,
-                                 scheduler=scheduler)
+                                 scheduler=scheduler, settings=m.settings, model=m.name)

@@ -82,6 +82,7 @@ class DemSettings:
     bed_height_diameters: float | None = None
     max_particles: int = 60000
     repose: dict = field(default_factory=dict)
+    classes_per_powder: int | None = None  # None = the resolution's (the psd_width effect sets it)
 
     def resolved(self, resolution: Resolution) -> "DemSettings":
         return replace(

@@ -65,8 +65,12 @@ def particle_classes(case, mixture_label: str, settings: DemSettings, classes_pe
             ds, ws = [characteristic_diameter(p.psd, p.fit)], [1.0]
         else:
             ds, ws = size_classes(p.psd, classes_per_powder, lo, hi)
-        for d, wi in zip(ds, ws):
-            out.append(ParticleClass(name, t, float(d) * 1e-6 * settings.size_scale, float(w * wi)))
+        merged: dict[float, float] = {}
+        for d, wi in zip(ds, ws):  # classes of one size (a monodisperse powder) are one class
+            key = round(float(d), 9)
+            merged[key] = merged.get(key, 0.0) + float(wi)
+        for d, wi in merged.items():
+            out.append(ParticleClass(name, t, d * 1e-6 * settings.size_scale, w * wi))
     return out
 
 
@@ -154,7 +158,7 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     res = RESOLUTIONS[resolution]
     s = (settings or case.dem).resolved(res)
     density = case.true_density * 1000.0  # g/cm3 -> kg/m3
-    classes = particle_classes(case, mixture, s, res.classes_per_powder)
+    classes = particle_classes(case, mixture, s, int(s.classes_per_powder or res.classes_per_powder))
     d_max = max(c.diameter_m for c in classes)
     d_min = min(c.diameter_m for c in classes)
     d_mean, m_mean, count_per_volume = _mean_particle(classes, density)

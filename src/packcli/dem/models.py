@@ -1,0 +1,71 @@
+"""DEM models of a case: ``CASE/models/<name>.toml``, the base contact physics plus the effects
+switched on, with their parameter values. ``baseline`` without a file is the case's own ``[dem]``.
+Sweeps of different models live in different folders (results/dem/<model>/...) and never mix.
+
+    [model]
+    description = "baseline + cohesion of the fines"
+    [contact]                       # overrides of the case's [dem.contact] (optional)
+    friction = 0.5
+    [effects.cohesion]
+    cohesion_energy_density = 2e4
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..case import validate as v
+from ..errors import InputError
+from .settings import Contact, DemSettings
+
+
+@dataclass
+class DemModel:
+    name: str
+    settings: DemSettings
+    effects: dict = field(default_factory=dict)  # effect name -> validated parameter values
+    description: str = ""
+    file: Path | None = None
+
+
+def model_path(case, name: str) -> Path:
+    return case.root / "models" / f"{name}.toml"
+
+
+def load_model(case, name: str = "baseline") -> DemModel:
+    from ..effects import EFFECTS
+
+    v.check_text(name, file=None, field="--model", pattern=v.NAME_RE)
+    path = model_path(case, name)
+    if not path.exists():
+        if name == "baseline":
+            return DemModel("baseline", case.dem, {}, "the case's [dem] table")
+        raise InputError(f"no model file (expected {path})", field="--model")
+    f = str(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"is not valid TOML ({exc})", file=f) from None
+    v.check_keys(raw, {"model", "contact", "effects"}, file=f, field="")
+    meta = v.get_table(raw, "model", file=f, field="", default={})
+    v.check_keys(meta, {"description"}, file=f, field="model")
+    desc = v.get_str(meta, "description", file=f, field="model", default="")
+    settings = case.dem
+    contact = v.get_table(raw, "contact", file=f, field="", default={})
+    v.check_keys(contact, set(Contact.RANGES), file=f, field="contact")
+    if contact:
+        upd = {k: v.get_number(contact, k, file=f, field="contact", lo=lo, hi=hi)
+               for k, (lo, hi) in Contact.RANGES.items() if k in contact}
+        settings = dataclasses.replace(settings, contact=dataclasses.replace(settings.contact, **upd))
+    effects = {}
+    for ename, values, fld in v.named_tables(v.get_table(raw, "effects", file=f, field="", default={}), "effects",
+                                             file=f):
+        if ename not in EFFECTS:
+            raise InputError(f"unknown effect {ename!r} (known: {', '.join(EFFECTS)})", file=f, field=fld)
+        eff = EFFECTS[ename]
+        effects[ename] = eff.validate(values, file=f, field="effects")
+        settings = eff.apply(settings, effects[ename])
+    return DemModel(name, settings, effects, desc, path)
