@@ -205,3 +205,13 @@ def test_cohesive_powder_arches_over_a_narrow_orifice(tmp_path, dem_case, ligggh
     st = execute(r, tmp_path, read_results=read_results, timeout_s=600)
     assert st.failure == "no_flow", (st.status, st.failure, st.message)
     assert st.result["passed_fraction"] < 0.5 and "repose_deg" not in st.result
+
+
+def test_side_walls_loosen_the_packing(dem_runs):
+    # the same powder in a side-periodic cell (no walls) packs denser than in the cylinder of the
+    # same width: the wall effect, which a real cylinder hundreds of particles wide hardly has
+    _, walled = dem_runs("tap", "0:1")
+    _, open_ = dem_runs("tap", "0:1", container="periodic")
+    assert open_.ok, open_.message
+    assert open_.result["bulk_pf"] > walled.result["bulk_pf"] + 0.02
+    assert 0.5 < open_.result["bulk_pf"] < 0.66  # loose-to-close random packing of frictional spheres

@@ -83,3 +83,17 @@ def test_core_needs_room():
     x, y, z, r = _sc(4)
     res = core_packing_fraction(x, y, z, r, Container("box", xlo=0, xhi=4, ylo=0, yhi=4))
     assert math.isnan(res["pf"]) and "too small" in res["note"]
+
+
+def test_periodic_cell_counts_spheres_across_its_sides_whole():
+    # a simple-cubic lattice shifted by half a spacing: every sphere at the cell's sides is cut in
+    # two by them, and the periodic image supplies the other half
+    x, y, z, r = _sc(10)
+    x, y = (x + 0.5) % 10 - 0.0, (y + 0.5) % 10
+    cell = Container("periodic", xlo=0, xhi=10, ylo=0, yhi=10)
+    assert bulk_packing_fraction(x, y, z, r, cell)["pf"] == pytest.approx(math.pi / 6, abs=1e-3)
+    assert core_packing_fraction(x, y, z, r, cell)["pf"] == pytest.approx(math.pi / 6, abs=1e-3)
+    # the same spheres seen as a walled box lose the halves outside it
+    box = Container("box", xlo=0, xhi=10, ylo=0, yhi=10)
+    assert core_packing_fraction(x, y, z, r, box)["pf"] == pytest.approx(math.pi / 6, abs=1e-3)
+    assert volume_in_window(x, y, z, r, box, 0, 10).sum() < volume_in_window(x, y, z, r, cell, 0, 10).sum()

@@ -27,7 +27,7 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(48)
 class Container:
     """The container cross-section: a cylinder of ``radius`` about the z axis (x0, y0), or a box."""
 
-    kind: str  # "cylinder" | "box"
+    kind: str  # "cylinder" | "box" | "periodic" (a box whose sides are periodic: no sphere is cut by them)
     radius: float = 0.0
     x0: float = 0.0
     y0: float = 0.0
@@ -46,6 +46,8 @@ class Container:
     def inset(self, d: float) -> "Container":
         if self.kind == "cylinder":
             return Container("cylinder", radius=self.radius - d, x0=self.x0, y0=self.y0, floor=self.floor)
+        if self.kind == "periodic":
+            return self  # no side walls to keep away from
         return Container("box", xlo=self.xlo + d, xhi=self.xhi - d, ylo=self.ylo + d, yhi=self.yhi - d,
                          floor=self.floor)
 
@@ -176,6 +178,10 @@ def volume_in_window(x, y, z, r, window: Container, z_lo: float, z_hi: float) ->
         dist = np.hypot(x - window.x0, y - window.y0)
         in_xy = dist + r <= window.radius
         out_xy = dist - r >= window.radius
+    elif window.kind == "periodic":
+        # what a sphere sticks out of one side comes back in at the other: whole in x and y
+        in_xy = np.ones(len(r), bool)
+        out_xy = ~in_xy
     else:
         in_xy = (x - r >= window.xlo) & (x + r <= window.xhi) & (y - r >= window.ylo) & (y + r <= window.yhi)
         out_xy = (x + r <= window.xlo) | (x - r >= window.xhi) | (y + r <= window.ylo) | (y - r >= window.yhi)
@@ -194,6 +200,8 @@ def volume_in_window(x, y, z, r, window: Container, z_lo: float, z_hi: float) ->
     rho = np.sqrt(np.clip(rc[:, None] ** 2 - (zs - zc[:, None]) ** 2, 0, None))
     if window.kind == "cylinder":
         area = _lens_area(rho, window.radius, np.broadcast_to(dist[cut][:, None], rho.shape))
+    elif window.kind == "periodic":
+        area = np.pi * rho**2
     else:
         area = _rect_area(rho, xc[:, None], yc[:, None], window.xlo, window.xhi, window.ylo, window.yhi)
     out[cut] = 0.5 * (b - a) * (area * _GL_W[None, :]).sum(axis=1)
@@ -210,8 +218,10 @@ def core_packing_fraction(x, y, z, r, container: Container, *, margin_diameters:
     m = margin_diameters * d
     window = container.inset(m)
     z_lo, z_hi = container.floor + m, container.floor + bed_height - m
-    too_small = (window.radius < 0.5 * d) if window.kind == "cylinder" else \
-        (window.xhi - window.xlo < d or window.yhi - window.ylo < d)
+    if window.kind == "cylinder":
+        too_small = window.radius < 0.5 * d
+    else:
+        too_small = window.xhi - window.xlo < d or window.yhi - window.ylo < d
     if too_small or z_hi - z_lo < 2 * d:
         return {"pf": float("nan"), "sem": float("nan"), "window_volume": 0.0,
                 "note": f"bed too small for a core window {margin_diameters:g} largest diameters from every boundary"}

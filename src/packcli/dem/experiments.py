@@ -13,6 +13,9 @@ from ..io.liggghts_dump import read_dump
 
 def _container(meta) -> Container:
     g = meta["geometry"]
+    if g.get("container") == "periodic":
+        h = g["half_side_m"]
+        return Container("periodic", xlo=-h, xhi=h, ylo=-h, yhi=h, floor=0.0)
     return Container("cylinder", radius=g["container_radius_m"], floor=0.0)
 
 

@@ -130,6 +130,7 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         check_fraction_r=min(0.5, 1.2 * setup.timestep["fraction_of_rayleigh"] + 0.01),
         check_fraction_h=min(0.5, 1.2 * setup.timestep["fraction_of_hertz"] + 0.01),
         lost="ignore" if setup.experiment == "repose" else "error",
+        boundary="p p f" if setup.geometry.get("container") == "periodic" else "f f f",
         contact_line=contact_line(effects),
         effect_fragments=[f"fragments/{e}.lmp.j2" for e in effects],
         pair_matrix=_pair_matrix(setup.n_types, setup.wall_type),

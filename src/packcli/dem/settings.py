@@ -83,6 +83,7 @@ class DemSettings:
     max_particles: int = 60000
     repose: dict = field(default_factory=dict)
     classes_per_powder: int | None = None  # None = the resolution's (the psd_width effect sets it)
+    container: str = "cylinder"  # "cylinder" (walls) or "periodic" (side-periodic box: a bed without side walls)
 
     def resolved(self, resolution: Resolution) -> "DemSettings":
         return replace(
@@ -140,7 +141,9 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
     if "taps" in tap:
         upd["taps"] = int(v.get_number(tap, "taps", file=f, field="dem.tap", lo=1, hi=10000))
     fill = v.get_table(tab, "fill", file=f, field="dem", default={})
-    v.check_keys(fill, {"container_diameters", "bed_height_diameters"}, file=f, field="dem.fill")
+    v.check_keys(fill, {"container_diameters", "bed_height_diameters", "container"}, file=f, field="dem.fill")
+    if "container" in fill:
+        upd["container"] = v.get_choice(fill, "container", ("cylinder", "periodic"), file=f, field="dem.fill")
     for k in ("container_diameters", "bed_height_diameters"):
         if k in fill:
             upd[k] = v.get_number(fill, k, file=f, field="dem.fill", lo=2.0, hi=200.0)

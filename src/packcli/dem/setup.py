@@ -113,7 +113,11 @@ class RunSetup:
                  f"E = {self.contact['youngs_modulus_pa']:.3g} Pa (reduced), dt = {self.dt:.3g} s = "
                  f"{self.timestep['fraction_of_rayleigh']:.3f} Rayleigh time ({self.timestep['limited_by']}); "
                  f"Hertz impact overlap {100 * self.timestep['overlap_ratio']:.2f} % of r at {self.timestep['v_max']:.3g} m/s"]
-        if "container_diameter_m" in g:
+        if g.get("container") == "periodic":
+            lines.append(f"container: side-periodic cell {g['container_diameter_m'] * 1e3:.3g} mm = "
+                         f"{g['container_diameter_m'] / self.d_max:.3g} d_max wide (no side walls), bed "
+                         f"~{g['bed_height_m'] * 1e3:.3g} mm")
+        elif "container_diameter_m" in g:
             lines.append(f"container: D = {g['container_diameter_m'] * 1e3:.3g} mm = "
                          f"{g['container_diameter_m'] / self.d_max:.3g} d_max, bed ~{g['bed_height_m'] * 1e3:.3g} mm")
         if "orifice_diameter_m" in g:
@@ -167,18 +171,23 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     if experiment in ("fill", "tap"):
         R = 0.5 * s.container_diameters * d_max
         H = s.bed_height_diameters * d_max
-        v_solid = math.pi * R * R * H * PF_GUESS
+        periodic = s.container == "periodic"
+        # periodic: a square cell of side container_diameters x d_max, no side walls
+        area = (2 * R) ** 2 if periodic else math.pi * R * R
+        v_solid = area * H * PF_GUESS
         r_ins = R - 0.6 * d_max
-        h_ins = v_solid / (INSERT_VOLUME_FRACTION * math.pi * r_ins * r_ins)
+        ins_area = area if periodic else math.pi * r_ins * r_ins
+        h_ins = v_solid / (INSERT_VOLUME_FRACTION * ins_area)
         z_ins = 0.5 * d_max
         lid = z_ins + h_ins + d_max
         top = lid + d_max
-        if math.pi * r_ins**2 * h_ins < 2e-10:
-            raise InputError(f"the insertion region ({math.pi * r_ins**2 * h_ins:.2g} m3) is below LIGGGHTS' floor of "
+        if ins_area * h_ins < 2e-10:
+            raise InputError(f"the insertion region ({ins_area * h_ins:.2g} m3) is below LIGGGHTS' floor of "
                              f"1e-10 m3: raise dem.size_scale (now {s.size_scale:g})", file=str(case.file),
                              field="dem.size_scale")
-        geometry = dict(container_radius_m=R, container_diameter_m=2 * R, bed_height_m=H, insert_radius_m=r_ins,
-                        insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins, box_xy_m=R + 0.5 * d_max,
+        geometry = dict(container=s.container, container_radius_m=R, container_diameter_m=2 * R, bed_height_m=H,
+                        insert_radius_m=r_ins, half_side_m=R,
+                        insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins, box_xy_m=R if periodic else R + 0.5 * d_max,
                         box_z_lo_m=-2.0 * d_max, box_z_hi_m=top, lid_z_m=lid, solid_volume_m3=v_solid,
                         solid_mass_kg=v_solid * density)
         v_pour = math.sqrt(2 * G * (z_ins + h_ins))
