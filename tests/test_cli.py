@@ -85,7 +85,7 @@ def test_compare_default_folder_is_slugged(runner, tmp_path):
     shutil.copytree(PAPER_CASE, case, ignore=shutil.ignore_patterns("results"))
     res = runner.invoke(main, ["compare", str(case), "--model", "desmond:constants=dw2014", "--no-plot"])
     assert res.exit_code == 0, res.output
-    outs = list((case / "results").iterdir())
+    outs = [p for p in (case / "results").iterdir() if p.is_dir()]
     assert [p.name for p in outs] == ["compare-desmond-constants-dw2014"]
 
 

@@ -131,9 +131,10 @@ def psd(case, as_json):
 @click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False),
               help="Output folder (default: CASE/results/compare-<models>).")
 @click.option("--no-plot", is_flag=True, help="Skip the PNG figures.")
+@click.option("--no-ledger", is_flag=True, help="Do not append this comparison to the case's error ledger.")
 @json_option
 @handle_errors
-def compare_cmd(case, models, measurement_files, out_dir, no_plot, as_json):
+def compare_cmd(case, models, measurement_files, out_dir, no_plot, no_ledger, as_json):
     """Compare models with the measurements: per-point residuals, z-scores, flags and metrics;
     writes points.csv, metrics.json and a figure per observable."""
     from .compare import format_table
@@ -141,7 +142,7 @@ def compare_cmd(case, models, measurement_files, out_dir, no_plot, as_json):
     from .workflows import run_compare
 
     c, result, written = run_compare(case, list(models), measurement_files=list(measurement_files) or None,
-                                     out_dir=out_dir, plot=not no_plot)
+                                     out_dir=out_dir, plot=not no_plot, ledger=not no_ledger)
     if as_json:
         _dump(metrics_document(result, c))
         return
@@ -175,6 +176,31 @@ def magnetic(case, reference, target, model_spec, measurement_files, as_json):
     if "coercivity_claim" in summary:
         click.echo(f"{summary['reference']} -> {summary['target']}: coercivity {summary['coercivity_claim']}")
         click.echo(f"{summary['reference']} -> {summary['target']}: magnetisation {summary['magnetisation_claim']}")
+
+
+@main.command()
+@case_argument
+@click.option("-o", "--out", "out", type=click.Path(dir_okay=False), help="Figure (default CASE/results/history.png).")
+@json_option
+@handle_errors
+def history(case, out, as_json):
+    """The error ledger: every comparison made on the case, oldest first, and a figure of the
+    RMSE falling (or not) from model to model."""
+    from .workflows import run_history
+
+    c, df, fig = run_history(case, out=out)
+    if as_json:
+        _dump(df.to_dict(orient="records"))
+        return
+    if df.empty:
+        click.echo(f"{c.id}: the ledger is empty (every packcli compare adds to it)")
+        return
+    click.echo(f"{'#':>3} {'created':<25} {'model':<28} {'observable':<11} {'subset':<11} {'n':>3} {'RMSE':>8}")
+    for r in df.itertuples():
+        unit = "pt" if r.unit == "percentage points" else r.unit
+        click.echo(f"{r.entry:>3} {r.created:<25} {r.model[:28]:<28} {r.observable:<11} {r.subset:<11} {r.n:>3} "
+                   f"{r.rmse:>6.2f} {unit}")
+    click.echo(f"wrote {fig}")
 
 
 # ---------------------------------------------------------------- DEM

@@ -13,7 +13,7 @@ from .models.registry import parse_model
 from .outputs import default_compare_dir, write_comparison
 
 
-def run_compare(case_path, model_specs, *, measurement_files=None, out_dir=None, plot=True):
+def run_compare(case_path, model_specs, *, measurement_files=None, out_dir=None, plot=True, ledger=True):
     if not model_specs:
         raise InputError("give at least one --model", field="--model")
     case = load_case(case_path, measurement_files)
@@ -21,7 +21,40 @@ def run_compare(case_path, model_specs, *, measurement_files=None, out_dir=None,
     result = compare(case, models)
     out = Path(out_dir) if out_dir else default_compare_dir(case, result.models)
     written = write_comparison(result, case, out, plot=plot)
+    if ledger:
+        from . import ledger as _ledger
+
+        _ledger.append(case, result, command="compare " + " ".join(f"--model {m}" for m in model_specs),
+                       details=_model_details(case, models))
     return case, result, written
+
+
+def _model_details(case, models) -> dict:
+    """Effects and parameter values of the DEM models compared (for the ledger)."""
+    out = {}
+    for m in models:
+        if getattr(m, "model", None) and m.name.startswith("dem"):
+            from .dem.models import load_model
+
+            try:
+                dm = load_model(case, m.model)
+                out[m.name] = {"dem_model": dm.name, "effects": dm.effects, "resolution": m.resolution}
+            except InputError:
+                pass
+    return out
+
+
+def run_history(case_path, *, out=None):
+    from . import ledger as _ledger
+    from .plots import save
+
+    case = load_case(case_path)
+    df = _ledger.read(case)
+    fig_path = None
+    if len(df):
+        fig_path = Path(out) if out else case.results_dir() / "history.png"
+        save(_ledger.history_figure(df, case.id), fig_path)
+    return case, df, fig_path
 
 
 def run_magnetic(case_path, *, reference=None, target=None, model_spec=None, measurement_files=None):

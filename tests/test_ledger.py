@@ -1,0 +1,65 @@
+"""The error ledger: appended by every compare, read by history, safe under concurrent writers."""
+
+import shutil
+import threading
+
+import pytest
+
+from packcli.cli import main
+
+from conftest import PAPER_CASE
+
+
+@pytest.fixture
+def case(tmp_path):
+    d = tmp_path / "case"
+    shutil.copytree(PAPER_CASE, d, ignore=shutil.ignore_patterns("results"))
+    return d
+
+
+def test_compare_appends_and_history_shows_the_error_falling(runner, case):
+    for model in ("table:desmond", "lpm", "cpm:classes=8"):
+        res = runner.invoke(main, ["compare", str(case), "--model", model, "--no-plot"])
+        assert res.exit_code == 0, res.stderr
+    res = runner.invoke(main, ["history", str(case)])
+    assert res.exit_code == 0, res.stderr
+    rows = [l for l in res.output.splitlines() if "tap_pf" in l]
+    rmse = [float(l.split()[-2]) for l in rows]
+    assert [l.split()[2] for l in rows] == ["table:desmond", "lpm", "cpm:classes=8"]
+    assert rmse[0] == pytest.approx(7.70, abs=0.01) and rmse[0] > rmse[1] > rmse[2]
+    png = case / "results" / "history.png"
+    assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_no_ledger_option_and_empty_history(runner, case):
+    res = runner.invoke(main, ["compare", str(case), "--model", "lpm", "--no-plot", "--no-ledger"])
+    assert res.exit_code == 0
+    res = runner.invoke(main, ["history", str(case)])
+    assert "ledger is empty" in res.output
+
+
+def test_concurrent_appends_are_all_kept(case):
+    from packcli import ledger
+    from packcli.case.loader import load_case
+    from packcli.compare import compare
+    from packcli.models.registry import parse_model
+
+    c = load_case(case)
+    result = compare(c, [parse_model("lpm"), parse_model("cpm")])
+    errors = []
+
+    def add():
+        try:
+            for _ in range(10):
+                ledger.append(c, result, command="test")
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=add) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    df = ledger.read(c)
+    assert df.entry.nunique() == 40 and len(df) == 80  # 2 models x 1 observable per entry
