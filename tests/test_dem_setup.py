@@ -113,3 +113,15 @@ def test_bad_dem_contact_values(tmp_path, field, value, msg):
     with pytest.raises(InputError, match=msg) as e:
         load_case(tmp_path)
     assert f"dem.contact.{field}" in str(e.value)
+
+
+def test_every_random_seed_of_a_deck_is_a_distinct_prime(dem_case):
+    # measured: a particle template and the distribution on the same prime abort LIGGGHTS
+    import re
+
+    for seed in (1, 2, 10, 100, 5000):
+        deck = render(build_setup(dem_case, "1:1", "tap", resolution="quick", seed=seed), "x").files["in.deck"].decode()
+        seeds = [int(m) for m in re.findall(r"particletemplate/sphere (\d+)", deck)]
+        seeds += [int(re.search(r"massbased (\d+)", deck).group(1)), int(re.search(r"insert/pack seed (\d+)", deck).group(1))]
+        assert len(set(seeds)) == len(seeds)
+        assert all(s > 10000 and all(s % d for d in range(2, int(s**0.5) + 1)) for s in seeds)

@@ -6,6 +6,7 @@ LIGGGHTS has a ``shell`` command, so no free string may ever reach it.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 import re
@@ -17,17 +18,29 @@ import jinja2
 import markupsafe
 
 from .. import __version__
-from ..errors import InputError, PackcliError
+from ..errors import PackcliError
 from ..fileio import dumps
 from .setup import INSERT_VOLUME_FRACTION, RunSetup
 
 TEMPLATES = {"fill": "cylinder_fill.lmp.j2", "tap": "tap_settling.lmp.j2", "repose": "repose_funnel.lmp.j2"}
 # tokens our own code renders: model keywords, file names, identifiers (no spaces, quotes, ;, $, newlines)
 _TOKEN = re.compile(r"^[A-Za-z0-9_.:/+-]+( [A-Za-z0-9_.:/+-]+)*$")
-# primes > 10000 for LIGGGHTS random seeds (it requires primes)
-_PRIMES = [15485863, 15485867, 32452843, 32452867, 49979687, 49979693, 67867967, 67867979, 86028121,
-           86028157, 104395301, 104395303, 122949823, 122949829, 141650939, 141650963, 160481183,
-           160481219, 179424673, 179424691]
+# LIGGGHTS random seeds must be primes > 10000, and no two fixes of a deck may share one
+# (measured: a template and the distribution on the same prime abort the run). Templates take
+# the first primes above 15,000,000; the distribution and insertion seeds take primes from a
+# range of their own, two per replicate seed.
+
+
+@functools.lru_cache(maxsize=None)
+def _prime(n: int, start: int = 15_000_000) -> int:
+    """The n-th prime above ``start`` (n = 0, 1, ...)."""
+    found, k = -1, start
+    while True:
+        k += 1
+        if k % 2 and all(k % d for d in range(3, int(k**0.5) + 1, 2)):
+            found += 1
+            if found == n:
+                return k
 
 
 class DeckRenderError(PackcliError):
@@ -134,14 +147,12 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         contact_line=contact_line(effects),
         effect_fragments=[f"fragments/{e}.lmp.j2" for e in effects],
         pair_matrix=_pair_matrix(setup.n_types, setup.wall_type),
-        primes=_PRIMES, seed_dist=_PRIMES[(setup.seed * 2) % len(_PRIMES)],
-        seed_ins=_PRIMES[(setup.seed * 2 + 1) % len(_PRIMES)],
+        primes=[_prime(i) for i in range(len(setup.classes))],
+        seed_dist=_prime(2 * setup.seed, start=50_000_000), seed_ins=_prime(2 * setup.seed + 1, start=50_000_000),
         insert_fraction=INSERT_VOLUME_FRACTION,
         total_mass_fraction=sum(c.mass_fraction for c in setup.classes),
         ke_gate_per_particle=setup.settle_ke_ratio * setup.mean_particle_mass * 9.81 * setup.mean_diameter,
     )
-    if len(setup.classes) > len(_PRIMES):
-        raise InputError(f"at most {len(_PRIMES)} particle classes per run", field="--resolution")
     files: dict[str, bytes] = {}
     if setup.experiment == "repose":
         from .funnel import funnel_stl
