@@ -159,7 +159,7 @@ def paper():
         import pandas as pd
 
         tab = pd.read_csv(m.parent / "results.csv")
-        sem = tab[tab.observable.isin(["tap_pf", "bulk_pf"])].sem.dropna()
+        sem = tab[tab.observable.isin(["tap_pf", "bulk_pf"])]["sem"].dropna()
         rows.append((res, len(runs), sum(r["status"] == "finished" for r in runs), f"{doc['wall_time_s'] / 60:.1f}",
                      f"{100 * sem.max():.2f}" if len(sem) else "n/a"))
     table("6. paper-case sweep (from its manifest; target default <= 20 min, replicate sem <= 0.5 points)",
