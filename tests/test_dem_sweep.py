@@ -114,3 +114,16 @@ def test_sweep_goes_on_past_a_failed_run_and_lists_it(tmp_path, monkeypatch, lig
     others = table[(table.mixture != "1:1") & table.observable.isin(["bulk_pf", "tap_pf"])]
     assert len(others) == 4 and (others.n == 1).all()
     os.environ.pop("PACKCLI_LIGGGHTS", None)
+
+
+def test_a_sweep_of_one_mixture_keeps_the_others(swept):
+    from click.testing import CliRunner
+
+    case, _ = swept
+    folder = case / "results" / "dem" / "baseline" / "quick"
+    before = pd.read_csv(folder / "results.csv")
+    res = CliRunner().invoke(main, ["sweep", str(case), "--experiments", "tap", "--mixtures", "0:1",
+                                    "--resolution", "quick", "--quiet"])
+    assert res.exit_code == 0
+    after = pd.read_csv(folder / "results.csv")
+    assert set(after.mixture) == set(before.mixture) == {"1:0", "0:1"}

@@ -202,7 +202,7 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
 
 def _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0):
     runs = [statuses[r.run_id] for r in rendered]
-    table = runs_table(rendered, runs)
+    table = merge_runs(folder / "runs.csv", runs_table(rendered, runs))
     results = aggregate(table)
     write_text(folder / "runs.csv", table.to_csv(index=False, float_format="%.6g"))
     write_text(folder / "results.csv", results.to_csv(index=False, float_format="%.6g"))
@@ -213,6 +213,17 @@ def _write_tables(case, rendered, statuses, folder, version, experiments, resolu
                           "folder": str(Path("runs") / r.run_id)} for r, s in zip(rendered, runs)]}
     write_text(folder / "manifest.json", dumps(manifest))
     return SweepResult(folder, runs, results, rendered)
+
+
+def merge_runs(path: Path, table: pd.DataFrame) -> pd.DataFrame:
+    """A sweep of some mixtures updates the folder's tables: its (experiment, mixture) rows
+    replace the old ones, the rest are kept (a later sweep of one mixture does not erase the others)."""
+    if not path.exists():
+        return table
+    prev = pd.read_csv(path, dtype={"mixture": str})
+    done = set(zip(table.experiment, table.mixture.astype(str)))
+    keep = [(e, m) not in done for e, m in zip(prev.experiment, prev.mixture.astype(str))]
+    return pd.concat([prev[keep], table], ignore_index=True) if any(keep) else table
 
 
 def runs_table(rendered, runs) -> pd.DataFrame:
