@@ -203,9 +203,87 @@ def history(case, out, as_json):
     click.echo(f"wrote {fig}")
 
 
-# ---------------------------------------------------------------- DEM
 EXPERIMENT = click.Choice(["fill", "tap", "repose"])
 RESOLUTION = click.Choice(["quick", "default", "fine"])
+
+
+# ---------------------------------------------------------------- the validation loop
+@main.command()
+@case_argument
+@click.option("--truth", required=True, help="The DEM model that makes the data (CASE/models/NAME.toml).")
+@click.option("--noise", "noise", multiple=True, help="1-sigma noise: a number (packing fractions) or observable=number; "
+              "default 0.005 and repose_deg=1.")
+@click.option("--seed", type=click.IntRange(1, 10**6), default=1, show_default=True)
+@click.option("-o", "--out", "out_path", required=True, type=click.Path(dir_okay=False), help="Measurements CSV to write.")
+@click.option("--observables", default="tap_pf,bulk_pf,repose_deg", show_default=True)
+@click.option("--mixtures", default=None, help="Comma-separated (default: all; repose where the case measured it).")
+@click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
+@click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
+@handle_errors
+def synth(case, truth, noise, seed, out_path, observables, mixtures, resolution, jobs):
+    """Write measurements made by a 'truth' DEM model plus noise, in the measurement schema: data
+    with a hidden effect."""
+    from .workflows import run_synth
+
+    _, rows = run_synth(case, truth, out_path, noise_items=noise, seed=seed,
+                        observables=[o.strip() for o in observables.split(",") if o.strip()],
+                        mixtures=[m.strip() for m in mixtures.split(",")] if mixtures else None,
+                        resolution=resolution, jobs=jobs)
+    click.echo(f"wrote {out_path}: {len(rows)} observations from truth model {truth}")
+
+
+@main.command("diagnose")
+@case_argument
+@click.option("--model", "model_name", default="baseline", show_default=True, help="DEM model (CASE/models/NAME.toml).")
+@click.option("--candidates", default=None, help="Comma-separated effects (default: every effect not in the model).")
+@click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
+@click.option("--replicates", type=click.IntRange(1, 100), default=None)
+@click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
+@measurements_option
+@click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False), help="Output folder.")
+@json_option
+@handle_errors
+def diagnose_cmd(case, model_name, candidates, resolution, replicates, jobs, measurement_files, out_dir, as_json):
+    """Which physical effect is the model missing? Runs each candidate effect at its probe strength
+    (cached), fits the residual as a multiple of each response, ranks them; bar chart and JSON."""
+    from .loop.diagnose import format_diagnosis, to_document
+    from .workflows import run_diagnose
+
+    _, d, out = run_diagnose(case, model_name, resolution=resolution,
+                             candidates=[c.strip() for c in candidates.split(",")] if candidates else None,
+                             jobs=jobs, replicates=replicates, measurement_files=list(measurement_files) or None,
+                             out_dir=out_dir)
+    if as_json:
+        _dump(to_document(d))
+        return
+    click.echo(format_diagnosis(d), nl=False)
+    click.echo(f"wrote {out}")
+
+
+@main.command("calibrate")
+@case_argument
+@click.option("--model", "model_name", default="baseline", show_default=True)
+@click.option("--add", "effect", required=True, help="The effect to add and fit (one parameter).")
+@click.option("--on", "on", required=True, help="Comma-separated calibration observables, e.g. repose_deg.")
+@click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
+@click.option("--replicates", type=click.IntRange(1, 100), default=None)
+@click.option("--max-evals", type=click.IntRange(3, 50), default=8, show_default=True, help="DEM sweeps for the fit.")
+@click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
+@measurements_option
+@handle_errors
+def calibrate_cmd(case, model_name, effect, on, resolution, replicates, max_evals, jobs, measurement_files):
+    """Fit an added effect on chosen observables over real DEM runs, write the new model file,
+    and report calibration and validation errors apart."""
+    from .loop.calibrate import format_calibration
+    from .workflows import run_calibrate
+
+    _, c = run_calibrate(case, model_name, effect, [o.strip() for o in on.split(",") if o.strip()],
+                         resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
+                         measurement_files=list(measurement_files) or None)
+    click.echo(format_calibration(c), nl=False)
+
+
+# ---------------------------------------------------------------- DEM
 
 
 class Progress:

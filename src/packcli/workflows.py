@@ -171,3 +171,52 @@ def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", re
     return case, sweep.run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
                                  mpi=mpi, force=force, timeout_s=timeout_s, on_event=on_event, executor=executor,
                                  scheduler=scheduler, settings=m.settings, model=m.name)
+
+
+# ---------------------------------------------------------------- the validation loop
+def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
+                 measurement_files=None, out_dir=None):
+    from .fileio import dumps, write_text
+    from .loop.diagnose import diagnose, diagnosis_figure, to_document
+    from .plots import save
+
+    case = load_case(case_path, measurement_files)
+    d = diagnose(case, model, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates)
+    out = Path(out_dir) if out_dir else case.results_dir() / f"diagnose-{model}-{resolution}"
+    write_text(out / "diagnosis.json", dumps(to_document(d)))
+    save(diagnosis_figure(d), out / "diagnosis.png")
+    return case, d, out
+
+
+def run_calibrate(case_path, model, effect, on, *, resolution="quick", jobs=1, max_evals=8, replicates=None,
+                  measurement_files=None):
+    from . import ledger as _ledger
+    from .loop.calibrate import calibrate
+
+    case = load_case(case_path, measurement_files)
+    c = calibrate(case, model, effect, on, resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates)
+    # the ledger keeps calibration and validation errors apart
+    from .compare import compare
+    from .models.dem import DemModel as DemPrediction
+
+    for subset, obs in (("calibration", set(on)), ("validation", None)):
+        meas = case.measurements
+        keep = meas.observable.isin(obs) if obs else ~meas.observable.isin(set(on))
+        if not keep.any():
+            continue
+        sub = load_case(case_path, measurement_files)
+        sub.measurements = meas[keep]
+        try:
+            result = compare(sub, [DemPrediction(resolution=resolution, model=model),
+                                   DemPrediction(resolution=resolution, model=c.model)])
+        except InputError:
+            continue
+        _ledger.append(sub, result, command=f"calibrate --add {effect} --on {','.join(on)}", subset=subset,
+                       details={f"dem:model={c.model},resolution={resolution}": {c.effect: {c.parameter: c.value}}})
+    return case, c
+
+
+def run_synth(case_path, truth, out_path, **kw):
+    from .loop.synth import run_synth as _synth
+
+    return _synth(case_path, truth, out_path, **kw)

@@ -62,7 +62,7 @@ def default_mixtures(case, experiment: str) -> list[str]:
 
 
 def plan(case, experiments, mixtures=None, *, resolution="default", replicates=None, mpi=1, settings=None,
-         model="baseline", version="unknown"):
+         model="baseline", version="unknown", seed_offset=0):
     """Render every run of the sweep (cheap, and it validates everything before anything runs)."""
     for e in experiments:
         if e not in EXPERIMENTS:
@@ -76,7 +76,7 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
     out = []
     for e in experiments:
         for mix in (mixtures or default_mixtures(case, e)):
-            for seed in range(1, reps + 1):
+            for seed in range(1 + seed_offset, reps + 1 + seed_offset):
                 setup = build_setup(case, mix, e, resolution=resolution, seed=seed, settings=settings, mpi=mpi)
                 out.append(render(setup, version, model_name=model))
     return out
@@ -84,14 +84,14 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
 
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
               force=False, timeout_s=3600.0, settings=None, model="baseline", on_event=None,
-              executor: str = "local", scheduler: str | None = None) -> SweepResult:
+              executor: str = "local", scheduler: str | None = None, seed_offset: int = 0) -> SweepResult:
     profile = Profile.from_env(mpi)
     try:
         version = profile.version()
     except Exception:  # binary missing: every run will record it as its failure
         version = "unknown"
     rendered = plan(case, experiments, mixtures, resolution=resolution, replicates=replicates, mpi=mpi,
-                    settings=settings, model=model, version=version)
+                    settings=settings, model=model, version=version, seed_offset=seed_offset)
     folder = sweep_dir(case, model, resolution)
     runs_dir = folder / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)

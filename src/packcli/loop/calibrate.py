@@ -1,0 +1,176 @@
+"""``packcli calibrate``: fit an added effect's parameter on chosen observables over real DEM
+runs, write the new model file, and predict the other observables — calibration and validation
+errors reported apart, never merged.
+
+The fit is a bounded one-dimensional minimisation (scipy's bounded Brent method, few
+evaluations: each is a sweep) of chi^2 on the calibration points; the uncertainty is where a
+parabola through the evaluations near the minimum rises by one (Delta chi^2 = 1). Failed or
+unsettled runs give no number: their points are left out of that evaluation, with a message.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from ..errors import CalculationFailed, InputError
+from ..fileio import write_text
+from .diagnose import EXPERIMENT_OF, _predictions
+
+
+@dataclass
+class Calibration:
+    model: str  # the new model's name
+    effect: str
+    parameter: str
+    unit: str
+    value: float
+    sigma: float
+    bounds: tuple
+    evaluations: list  # (value, chi2, n points)
+    calibration: dict  # observable -> {before, after} metrics
+    validation: dict
+    model_file: str
+    messages: list = field(default_factory=list)
+    z_rmse: dict = field(default_factory=dict)  # set -> {before, after}: RMS of residual/sigma over the set
+
+
+def _z_rmse(points, pred):
+    z = [(m - pred[(mix, o)][0]) / math.hypot(s, pred[(mix, o)][1]) for mix, o, m, s in points if (mix, o) in pred]
+    return float(np.sqrt(np.mean(np.square(z)))) if z else float("nan")
+
+
+def _metrics(points, pred):
+    out = {}
+    for obs in sorted({p[1] for p in points}):
+        res = [(m - pred[(mix, o)][0]) for mix, o, m, s in points if o == obs and (mix, o) in pred]
+        if res:
+            scale = 100.0 if obs.endswith("_pf") else 1.0
+            r = np.array(res) * scale
+            out[obs] = {"n": len(r), "rmse": float(np.sqrt(np.mean(r**2))), "bias": float(r.mean())}
+    return out
+
+
+def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, bounds=None, max_evals=8,
+              replicates=None):
+    from ..dem.models import load_model
+    from ..dem.sweep import run_sweep
+    from ..effects import EFFECTS
+
+    if effect_name not in EFFECTS:
+        raise InputError(f"unknown effect {effect_name!r} (known: {', '.join(EFFECTS)})", field="--add")
+    eff = EFFECTS[effect_name]
+    if len(eff.parameters) != 1:
+        raise InputError(f"{effect_name} has {len(eff.parameters)} parameters; calibrate fits one", field="--add")
+    p = eff.parameters[0]
+    base = load_model(case, model_name)
+    if effect_name in base.effects:
+        raise InputError(f"{base.name} already has {effect_name}", field="--add")
+    meas = case.measurements
+    meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(EXPERIMENT_OF))]
+    on = list(on)
+    for o in on:
+        if o not in set(meas.observable):
+            raise InputError(f"no measured {o} to calibrate on (measured: {', '.join(sorted(set(meas.observable)))})",
+                             field="--on")
+    cal = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable in on]
+    val = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable not in on]
+    # search in log space between probe/30 and 10 x probe (within the physical range): a parameter
+    # such as a cohesion energy density spans decades, and the bounded method then needs few runs
+    lo, hi = bounds or (max(p.lo, p.probe / 30.0), min(p.hi, 10 * p.probe))
+    if not (p.lo <= lo < hi <= p.hi and lo > 0):
+        raise InputError(f"bounds must be positive and lie in the physical range {p.lo:g}..{p.hi:g}",
+                         field="--bounds")
+    cal_exps = sorted({EXPERIMENT_OF[o] for o in on}, key=["tap", "repose"].index)
+    cal_mix = sorted({m for m, *_ in cal}, key=list(case.mixtures).index)
+    messages, evals = [], []
+
+    def settings_at(x):
+        return eff.apply(base.settings, eff.validate({p.name: float(x)}))
+
+    def chi2(x):
+        name = f"{base.name}+{effect_name}={x:.6g}"
+        res = run_sweep(case, cal_exps, cal_mix, resolution=resolution, jobs=jobs, settings=settings_at(x),
+                        model=name, replicates=replicates)
+        for st in res.failed:
+            messages.append(f"{p.name} = {x:.4g}: run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
+        pred = _predictions(res.results)
+        terms = [((m - pred[(mix, o)][0]) / math.hypot(s, pred[(mix, o)][1])) ** 2
+                 for mix, o, m, s in cal if (mix, o) in pred]
+        value = float(np.sum(terms)) if terms else 1e12
+        evals.append((float(x), value, len(terms)))
+        return value
+
+    opt = minimize_scalar(lambda u: chi2(10.0**u), bounds=(math.log10(lo), math.log10(hi)), method="bounded",
+                          options={"maxiter": max(3, int(max_evals)), "xatol": 0.01})
+    best = float(10.0**opt.x)
+    if all(n == 0 for _, _, n in evals):
+        raise CalculationFailed(f"every calibration run of {effect_name} failed: {messages[:3]}")
+    sigma = _curvature_sigma(evals, best)
+    new_name = f"{base.name}_{effect_name}"
+    path = case.root / "models" / f"{new_name}.toml"
+    effects = {**base.effects, effect_name: {p.name: best}}
+    text = [f"# written by packcli calibrate: {effect_name} fitted on {', '.join(on)} at resolution {resolution}",
+            f"# {p.name} = {best:.6g} +- {sigma:.2g} {p.unit} ({len(evals)} evaluations)",
+            "[model]", f'description = "{base.name} + {effect_name} calibrated on {" ".join(on)}"']
+    for en, values in effects.items():
+        text.append(f"[effects.{en}]")
+        text += [f"{k} = {v:.6g}" for k, v in values.items()]
+    if base.file is not None:  # keep the base model's contact overrides
+        import tomllib
+
+        raw = tomllib.loads(base.file.read_text())
+        if raw.get("contact"):
+            text.append("[contact]")
+            text += [f"{k} = {float(v):.6g}" for k, v in raw["contact"].items()]
+    write_text(path, "\n".join(text) + "\n")
+    # before and after on every measured point: calibration and validation sets apart
+    all_exps = sorted({EXPERIMENT_OF[o] for o in set(meas.observable)} | set(cal_exps), key=["tap", "repose"].index)
+    all_mix = sorted(set(meas.mixture), key=list(case.mixtures).index)
+    before = _predictions(run_sweep(case, all_exps, all_mix, resolution=resolution, jobs=jobs, settings=base.settings,
+                                    model=base.name, replicates=replicates).results)
+    after_run = run_sweep(case, all_exps, all_mix, resolution=resolution, jobs=jobs, settings=settings_at(best),
+                          model=new_name, replicates=replicates)
+    for st in after_run.failed:
+        messages.append(f"validation run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
+    after = _predictions(after_run.results)
+    calm = {o: {"before": m, "after": _metrics(cal, after).get(o)} for o, m in _metrics(cal, before).items()}
+    valm = {o: {"before": m, "after": _metrics(val, after).get(o)} for o, m in _metrics(val, before).items()}
+    z = {"calibration": {"before": _z_rmse(cal, before), "after": _z_rmse(cal, after)},
+         "validation": {"before": _z_rmse(val, before), "after": _z_rmse(val, after)}}
+    return Calibration(new_name, effect_name, p.name, p.unit, best, sigma, (lo, hi), evals, calm, valm, str(path),
+                       messages, z)
+
+
+def _curvature_sigma(evals, best):
+    """Delta chi^2 = 1 half-width of a parabola (in log10 of the parameter) through the three to
+    five evaluations nearest the minimum, turned back into the parameter's unit."""
+    ok = [e for e in evals if e[2] > 0 and e[0] > 0]
+    pts = sorted(ok, key=lambda e: abs(math.log10(e[0] / best)))[:5]
+    us = np.array([math.log10(e[0]) for e in pts])
+    ys = np.array([e[1] for e in pts])
+    if len(set(np.round(us, 6))) < 3:
+        return float("nan")
+    a, _, _ = np.polyfit(us, ys, 2)
+    if a <= 0:
+        return float("nan")
+    du = math.sqrt(1.0 / a)
+    return float(best * (10.0**du - 10.0**-du) / 2)
+
+
+def format_calibration(c: Calibration) -> str:
+    lines = [f"calibrated {c.effect}: {c.parameter} = {c.value:.4g} ± {c.sigma:.2g} {c.unit} "
+             f"(bounds {c.bounds[0]:g}..{c.bounds[1]:g}, {len(c.evaluations)} evaluations)",
+             f"wrote {c.model_file} (model {c.model})"]
+    for title, block in (("calibration", c.calibration), ("validation", c.validation)):
+        for obs, m in block.items():
+            after = m["after"]
+            a = f"{after['rmse']:.2f}" if after else "n/a"
+            lines.append(f"  {title:<11} {obs:<11} RMSE before {m['before']['rmse']:.2f}, after {a}  (n={m['before']['n']})")
+    for title, zz in c.z_rmse.items():
+        lines.append(f"  {title:<11} all points  RMS of residual/sigma before {zz['before']:.2f}, after {zz['after']:.2f}")
+    lines += [f"  note: {msg}" for msg in c.messages]
+    return "\n".join(lines) + "\n"

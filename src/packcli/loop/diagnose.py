@@ -1,0 +1,268 @@
+"""``packcli diagnose``: which physical effect is the model missing?
+
+1. Triage, no new run: the dimensionless groups that decide which effects can matter at each
+   measured point (polydispersity, size ratio, fines fraction; a granular Bond number where the
+   case states a Hamaker constant) and how the residual correlates with each.
+2. Sensitivity: for each candidate effect not in the model, the model is run with the effect at
+   its probe strength (cached like every run); the response on every measured point is
+   R = pred(model + effect) - pred(model). The residual r = measured - model is fitted as a
+   non-negative multiple of R, weighted by 1/sigma^2 (sigma: the measurement's and the DEM
+   replicates' errors together):  a = max(0, <R, r>_w / <R, R>_w). Reported: the fraction of
+   the weighted squared residual explained, 1 - |r - aR|^2_w / |r|^2_w; the implied parameter
+   (linear between the model's value and the probe), whether it lies in the effect's physical
+   range — the explained fraction is computed with the fit capped at the range's edge, since an
+   effect explains only what it can do at a physical strength; and the points that carry the
+   evidence. All candidates are judged on the same points (those where every one gave a number).
+3. Verdicts: two candidates whose weighted responses are nearly collinear (cos > 0.95) and
+   explain about as much cannot be told apart by these data — the observable the DEM predicts
+   where their responses differ most is named as the measurement that would. A misfit within the
+   uncertainties (chi^2/N < 2), or no candidate explaining a third of it, is said as such.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from ..errors import InputError
+
+EXPERIMENT_OF = {"bulk_pf": "tap", "tap_pf": "tap", "repose_deg": "repose", "hausner_ratio": "tap"}
+DEM_OBSERVABLES = ("bulk_pf", "tap_pf", "hausner_ratio", "repose_deg")
+COLLINEAR = 0.95
+CHI2_NOISE = 2.0
+MIN_EXPLAINED = 1.0 / 3.0
+
+
+@dataclass
+class Diagnosis:
+    model: str
+    resolution: str
+    ranking: list  # dicts, best first
+    triage: list
+    sentence: str
+    chi2_per_point: float
+    points: pd.DataFrame
+    verdict: str  # "explained" | "ambiguous" | "within_noise" | "unexplained"
+    notes: list = field(default_factory=list)
+
+
+def _predictions(results: pd.DataFrame) -> dict:
+    out = {}
+    for r in results.itertuples():
+        if r.experiment == EXPERIMENT_OF.get(r.observable) and r.value == r.value:
+            out[(r.mixture, r.observable)] = (float(r.value), 0.0 if r.sem != r.sem else float(r.sem))
+    return out
+
+
+def _sweep(case, settings, name, experiments, mixtures, resolution, jobs, replicates):
+    from ..dem.sweep import run_sweep
+
+    res = run_sweep(case, experiments, mixtures, resolution=resolution, jobs=jobs, settings=settings, model=name,
+                    replicates=replicates)
+    return _predictions(res.results), res
+
+
+def probe_settings(base, effect):
+    values = {p.name: p.probe for p in effect.parameters}
+    return effect.apply(base.settings, effect.validate(values)), values
+
+
+def current_value(settings, effect, pname):
+    """The model's present value of an effect's parameter (what the probe is measured from)."""
+    f = effect.contact_fields.get(pname)
+    if f is not None:
+        f = f[0] if isinstance(f, tuple) else f
+        return float(getattr(settings.contact, f))
+    f = effect.settings_fields.get(pname)
+    return float(getattr(settings, f) or 1) if f else 0.0
+
+
+def triage(case, points: pd.DataFrame) -> list:
+    from ..particles.psd import characteristic_diameter, radius_moments
+
+    psds = [p.psd for p in case.powders.values()]
+    d50 = [characteristic_diameter(p.psd, p.fit) for p in case.powders.values()]
+    size_ratio = min(d50) / max(d50) if len(d50) > 1 else 1.0
+    hamaker = case.experiments.get("material", {}).get("hamaker_constant_j")
+    rows = []
+    groups = {}
+    for lab, mx in case.mixtures.items():
+        mom = radius_moments(psds, [mx.fraction(n) for n in case.powders])
+        g = {"polydispersity": mom.polydispersity, "fines_mass_fraction": case.x_of(lab)}
+        if hamaker:
+            d = 2 * mom.mean_radius_um * 1e-6
+            # granular Bond number of the number-mean particle: van der Waals A d / (24 z0^2), z0 = 0.4 nm,
+            # over its weight (Castellanos, Adv. Phys. 54, 263 (2005))
+            weight = math.pi / 6 * d**3 * case.true_density * 1000 * 9.81
+            g["bond_number"] = hamaker * d / (24 * (0.4e-9) ** 2) / weight
+        groups[lab] = g
+    for obs, gp in points.groupby("observable"):
+        for name in groups[next(iter(groups))]:
+            x = np.array([groups[m][name] for m in gp.mixture])
+            y = (gp.residual / gp.sigma).to_numpy()
+            r = float(np.corrcoef(x, y)[0, 1]) if len(x) > 2 and x.std() > 0 and y.std() > 0 else float("nan")
+            rows.append({"observable": obs, "group": name, "correlation_with_z": r, "n": int(len(x))})
+    rows.append({"observable": "-", "group": "size_ratio", "value": size_ratio})
+    return rows
+
+
+def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None):
+    from ..dem.models import load_model
+    from ..effects import EFFECTS
+
+    base = load_model(case, model_name)
+    names = list(candidates) if candidates else [e for e in EFFECTS if e not in base.effects]
+    for n in names:
+        if n not in EFFECTS:
+            raise InputError(f"unknown effect {n!r} (known: {', '.join(EFFECTS)})", field="--candidates")
+    meas = case.measurements
+    meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(EXPERIMENT_OF))]
+    if meas.empty:
+        raise InputError("no measured bulk_pf, tap_pf or repose_deg to diagnose with", field="measurements")
+    experiments = sorted({EXPERIMENT_OF[o] for o in meas.observable} | {"tap"}, key=["tap", "repose"].index)
+    mixtures = sorted(set(meas.mixture), key=list(case.mixtures).index)
+    base_pred, _ = _sweep(case, base.settings, base.name, experiments, mixtures, resolution, jobs, replicates)
+    pts = []
+    for r in meas.itertuples():
+        if (r.mixture, r.observable) in base_pred:
+            v, sem = base_pred[(r.mixture, r.observable)]
+            pts.append({"mixture": r.mixture, "observable": r.observable, "measured": r.value, "model": v,
+                        "residual": r.value - v, "sigma": math.hypot(r.uncertainty, sem)})
+    points = pd.DataFrame(pts)
+    if points.empty:
+        raise InputError(f"model {base.name} has no finished run at the measured points", field="--model")
+    w = 1.0 / points.sigma.to_numpy()
+    rw = points.residual.to_numpy() * w
+    chi2 = float(np.mean(rw**2))
+    # every candidate's response first; then all are judged on the points where every one of
+    # them gave a number (a run that failed or did not settle leaves its point out for all, so
+    # no candidate looks better for having fewer points)
+    raw, runs_failed, probes = {}, {}, {}
+    for n in names:
+        eff = EFFECTS[n]
+        settings, probe = probe_settings(base, eff)
+        pred, res = _sweep(case, settings, f"{base.name}+{n}", experiments, mixtures, resolution, jobs, replicates)
+        raw[n] = (np.array([pred.get((p.mixture, p.observable), (math.nan, 0))[0] - p.model
+                            for p in points.itertuples()]),
+                  {o: np.array([pred.get((m, o), (math.nan, 0))[0] - base_pred.get((m, o), (math.nan, 0))[0]
+                                for m in mixtures]) for o in DEM_OBSERVABLES})
+        runs_failed[n] = sum(not s.ok for s in res.runs)
+        probes[n] = probe
+    common = np.all([np.isfinite(raw[n][0]) for n in names], axis=0) if names else np.ones(len(points), bool)
+    notes = []
+    if not common.all():
+        left = [f"{points.mixture.iloc[i]} {points.observable.iloc[i]}" for i in np.where(~common)[0]]
+        notes.append(f"left out (a candidate gave no number there): {', '.join(left)}")
+    rw_c = rw[common]
+    chi2 = float(np.mean(rw_c**2)) if common.any() else chi2
+    ranking = []
+    responses = {}
+    for n in names:
+        eff = EFFECTS[n]
+        R, full = raw[n]
+        Rw = R[common] * w[common]
+        responses[n] = (Rw, full)
+        denom = float(Rw @ Rw)
+        a = max(0.0, float(Rw @ rw_c) / denom) if denom > 0 else 0.0
+        (pname, pval), = probes[n].items() if len(probes[n]) == 1 else [next(iter(probes[n].items()))]
+        p = eff.parameter(pname)
+        now = current_value(base.settings, eff, pname)
+        implied = now + a * (pval - now)
+        # an effect can explain only what it does inside its physical range: the fit is capped there
+        edge = p.hi if pval >= now else p.lo
+        a_max = (edge - now) / (pval - now) if pval != now else 0.0
+        a_used = min(a, max(a_max, 0.0))
+        tot = float(np.sum(rw_c**2))
+        explained = 1.0 - float(np.sum((rw_c - a_used * Rw) ** 2)) / tot if tot > 0 else 0.0
+        contrib = a_used * Rw * rw_c
+        idx = np.where(common)[0]
+        order = np.argsort(-contrib)
+        evidence = [f"{points.mixture.iloc[idx[i]]} {points.observable.iloc[idx[i]]}" for i in order[:3] if contrib[i] > 0]
+        ranking.append({"effect": n, "explained": max(0.0, explained), "scale": a, "parameter": pname,
+                        "unit": p.unit, "probe": pval, "implied": implied, "in_range": p.lo <= implied <= p.hi,
+                        "evidence": evidence, "failed_runs": runs_failed[n], "points_used": int(common.sum()),
+                        "moves": list(eff.moves)})
+    ranking.sort(key=lambda d: -d["explained"])
+    verdict, sentence, more = _verdict(ranking, responses, chi2, set(points.observable), base.name)
+    return Diagnosis(base.name, resolution, ranking, triage(case, points), sentence, chi2, points, verdict,
+                     notes + more)
+
+
+def _verdict(ranking, responses, chi2, measured, model):
+    notes = []
+    if chi2 < CHI2_NOISE:
+        return "within_noise", (f"{model} fits within the uncertainties (chi2/N = {chi2:.1f}): no effect is needed "
+                                "to explain these data"), notes
+    if not ranking or ranking[0]["explained"] < MIN_EXPLAINED:
+        best = ranking[0]["effect"] if ranking else "none"
+        return "unexplained", (f"no candidate explains the misfit of {model} (chi2/N = {chi2:.1f}); the best, {best}, "
+                               f"explains {100 * (ranking[0]['explained'] if ranking else 0):.0f} %"), notes
+    top = ranking[0]
+    if len(ranking) > 1 and ranking[1]["explained"] > MIN_EXPLAINED:
+        second = ranking[1]
+        a, b = responses[top["effect"]][0], responses[second["effect"]][0]
+        cos = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))) if np.linalg.norm(a) and np.linalg.norm(b) else 0
+        if cos > COLLINEAR and top["explained"] - second["explained"] < 0.15:
+            which = _separating_observable(responses[top["effect"]][1], responses[second["effect"]][1], measured)
+            return "ambiguous", (f"{top['effect']} and {second['effect']} explain the misfit alike "
+                                 f"({100 * top['explained']:.0f} % and {100 * second['explained']:.0f} %; their responses "
+                                 f"are collinear on these data, cos = {cos:.2f}): these data cannot separate them; "
+                                 f"measuring {which} would"), notes
+    unit = top["unit"] if top["unit"] != "1" else ""
+    rng = "inside" if top["in_range"] else "OUTSIDE"
+    sentence = (f"{top['effect']} explains {100 * top['explained']:.0f} % of the misfit of {model}, mostly "
+                f"{', '.join(top['evidence']) or 'spread over the points'}; implied {top['parameter']} "
+                f"{top['implied']:.3g} {unit}".rstrip() + f" ({rng} its physical range)")
+    return "explained", sentence, notes
+
+
+def _separating_observable(full1, full2, measured):
+    best, score = None, -1.0
+    for o in DEM_OBSERVABLES:
+        a, b = full1[o], full2[o]
+        ok = np.isfinite(a) & np.isfinite(b)
+        if not ok.any():
+            continue
+        scale = max(np.abs(a[ok]).max(), np.abs(b[ok]).max(), 1e-12)
+        s = float(np.abs(a[ok] - b[ok]).max() / scale) + (0.5 if o not in measured else 0.0)
+        if s > score:
+            best, score = o, s
+    names = {"hausner_ratio": "the bulk and the tap density (Hausner ratio)", "repose_deg": "the angle of repose",
+             "bulk_pf": "the bulk (poured) density", "tap_pf": "the tap density"}
+    return names.get(best, best or "another observable")
+
+
+def format_diagnosis(d: Diagnosis) -> str:
+    lines = [f"diagnosis of {d.model} (resolution {d.resolution}); chi2/N of the model: {d.chi2_per_point:.1f}",
+             f"  {'effect':<20} {'explained':>9} {'implied':>12} {'unit':<6} {'range':<6} evidence"]
+    for r in d.ranking:
+        lines.append(f"  {r['effect']:<20} {100 * r['explained']:>8.0f}% {r['implied']:>12.4g} {r['unit']:<6} "
+                     f"{'in' if r['in_range'] else 'OUT':<6} {', '.join(r['evidence'])}")
+    lines.append("")
+    lines.append(d.sentence)
+    lines += [f"note: {n}" for n in d.notes]
+    return "\n".join(lines) + "\n"
+
+
+def diagnosis_figure(d: Diagnosis):
+    from ..plots import plt
+
+    fig, ax = plt.subplots(figsize=(7, 0.5 + 0.45 * max(1, len(d.ranking))))
+    names = [r["effect"] for r in d.ranking][::-1]
+    vals = [100 * r["explained"] for r in d.ranking][::-1]
+    ax.barh(names, vals, color=["C2" if v >= 100 * MIN_EXPLAINED else "C7" for v in vals])
+    ax.axvline(100 * MIN_EXPLAINED, color="k", lw=0.8, ls="--")
+    ax.set_xlim(0, 100)
+    ax.set_xlabel("share of the weighted misfit explained [%]")
+    ax.set_title(f"diagnosis of {d.model}", fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def to_document(d: Diagnosis) -> dict:
+    return {"model": d.model, "resolution": d.resolution, "verdict": d.verdict, "sentence": d.sentence,
+            "chi2_per_point": d.chi2_per_point, "ranking": d.ranking, "triage": d.triage, "notes": d.notes,
+            "points": d.points.to_dict(orient="records")}

@@ -1,0 +1,90 @@
+"""``packcli synth``: measurements made by a "truth" DEM model, with noise, in the measurement
+schema — data with a hidden effect that anyone can make. The truth runs use their own seeds
+(1001, 1002, ...) and their own results folder, so a model tested against them never shares a
+trajectory with its truth."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+
+from ..errors import CalculationFailed, InputError
+from ..fileio import write_text
+
+TRUTH_SEED_OFFSET = 1000
+EXPERIMENT_OF = {"bulk_pf": "tap", "tap_pf": "tap", "repose_deg": "repose"}
+
+
+def parse_noise(items) -> dict[str, float]:
+    """``0.005`` (packing fractions) and/or ``repose_deg=1.0``; repose defaults to 1 deg."""
+    out = {"bulk_pf": 0.005, "tap_pf": 0.005, "repose_deg": 1.0}
+    for it in items or []:
+        key, eq, val = str(it).partition("=")
+        try:
+            x = float(val if eq else key)
+        except ValueError:
+            raise InputError(f"bad noise {it!r} (a number, or observable=number)", field="--noise") from None
+        if not (x >= 0 and math.isfinite(x)):
+            raise InputError(f"noise must be >= 0 (got {it!r})", field="--noise")
+        if eq:
+            if key not in out:
+                raise InputError(f"unknown observable {key!r} in --noise", field="--noise")
+            out[key] = x
+        else:
+            out["bulk_pf"] = out["tap_pf"] = x
+    return out
+
+
+def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf", "bulk_pf", "repose_deg"),
+               mixtures=None, resolution="quick", jobs=1, replicates=1) -> tuple[str, list]:
+    """Run the truth model and return (CSV text, rows). Nothing is written here."""
+    from ..dem.models import load_model
+    from ..dem.sweep import run_sweep
+
+    for o in observables:
+        if o not in EXPERIMENT_OF:
+            raise InputError(f"synth makes {', '.join(EXPERIMENT_OF)}, not {o!r}", field="--observables")
+    m = load_model(case, truth)
+    experiments = sorted({EXPERIMENT_OF[o] for o in observables}, key=["tap", "repose"].index)
+    res = run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
+                    settings=m.settings, model=f"truth-{m.name}", seed_offset=TRUTH_SEED_OFFSET + 10 * seed)
+    rng = np.random.default_rng(seed)
+    table = res.results
+    rows = []
+    for mix in case.mixtures:
+        for obs in observables:
+            sel = table[(table.mixture == mix) & (table.observable == obs) & (table.experiment == EXPERIMENT_OF[obs])]
+            if sel.empty:
+                continue
+            v = float(sel.value.iloc[0])
+            if math.isfinite(v):
+                rows.append((mix, obs, v + rng.normal(0.0, noise[obs]) if noise[obs] > 0 else v, noise[obs]))
+            elif obs == "repose_deg":
+                runs = [st for r, st in zip(res.planned, res.runs)
+                        if r.meta["mixture"] == mix and r.meta["experiment"] == "repose"]
+                if runs and all(st.failure == "no_flow" for st in runs):
+                    rows.append((mix, obs, "no_flow", noise[obs]))
+    if not rows:
+        raise CalculationFailed(f"the truth model {truth!r} gave no finished run")
+    out = io.StringIO()
+    out.write(f"# synthesised by packcli synth: truth={m.name} effects={m.effects} resolution={resolution} "
+              f"seed={seed}\n".replace("'", ""))
+    out.write("mixture,observable,value,uncertainty,source\n")
+    for mix, obs, v, sig in rows:
+        val = v if isinstance(v, str) else f"{v:.6g}"
+        out.write(f"{mix},{obs},{val},{sig:g},synth truth={m.name} seed={seed}\n")
+    return out.getvalue(), rows
+
+
+def run_synth(case_path, truth, out_path, *, noise_items=(), seed=1, observables=None, mixtures=None,
+              resolution="quick", jobs=1):
+    from ..case.loader import load_case
+
+    case = load_case(case_path)
+    text, rows = synthesise(case, truth, noise=parse_noise(noise_items), seed=seed,
+                            observables=tuple(observables or ("tap_pf", "bulk_pf", "repose_deg")), mixtures=mixtures,
+                            resolution=resolution, jobs=jobs)
+    write_text(out_path, text)
+    return case, rows

@@ -1,0 +1,62 @@
+"""Hidden-effect twins, the mission's test: data synthesised from a truth model that contains an
+effect the baseline lacks; the baseline fails beyond the noise, diagnose ranks the hidden effect
+first, and calibrating it cuts the validation error by at least half. Real LIGGGHTS runs on the
+small DEM case at quick resolution; truth and model runs never share seeds (truth: 1000+)."""
+
+import json
+import shutil
+
+import pytest
+
+from packcli.cli import main
+
+pytestmark = pytest.mark.liggghts
+
+TWINS = {
+    # hidden effect: (truth model file, calibrate on, validate on)
+    "cohesion": ("[effects.cohesion]\ncohesion_energy_density = 6e4\n", "bulk_pf", ("tap_pf", "repose_deg")),
+    "rolling_resistance": ("[effects.rolling_resistance]\ncoefficient = 0.4\n", "repose_deg", ("bulk_pf", "tap_pf")),
+}
+
+
+@pytest.fixture
+def twin_case(tmp_path, liggghts):
+    from conftest import DEM_CASE
+
+    d = tmp_path / "case"
+    shutil.copytree(DEM_CASE, d)
+    (d / "models").mkdir()
+    for name, (text, _, _) in TWINS.items():
+        (d / "models" / f"truth_{name}.toml").write_text(f'[model]\ndescription = "truth: hidden {name}"\n{text}')
+    return d
+
+
+@pytest.mark.parametrize("hidden", list(TWINS))
+def test_hidden_effect_is_found_and_recovered(twin_case, runner, hidden):
+    _, cal_on, validate_on = TWINS[hidden]
+    data = twin_case / "synth.csv"
+    res = runner.invoke(main, ["synth", str(twin_case), "--truth", f"truth_{hidden}", "--seed", "5", "-o", str(data),
+                               "--mixtures", "1:0,1:1,0:1", "--jobs", "2"])
+    assert res.exit_code == 0, res.output + str(res.stderr)
+    candidates = "cohesion,rolling_resistance,wall_friction"
+    res = runner.invoke(main, ["diagnose", str(twin_case), "--measurements", str(data), "--candidates", candidates,
+                               "--jobs", "2", "--json"])
+    assert res.exit_code == 0, res.output + str(res.stderr)
+    d = json.loads(res.output)
+    # the baseline fails beyond the noise ...
+    assert d["chi2_per_point"] > 4
+    # ... and the hidden effect is ranked first, explaining most of the misfit, inside its range
+    assert d["ranking"][0]["effect"] == hidden, d["ranking"]
+    assert d["verdict"] == "explained" and d["ranking"][0]["explained"] > 0.5 and d["ranking"][0]["in_range"]
+    res = runner.invoke(main, ["calibrate", str(twin_case), "--measurements", str(data), "--add", hidden,
+                               "--on", cal_on, "--jobs", "2"])
+    assert res.exit_code == 0, res.output + str(res.stderr)
+    z = {l.split()[0]: (float(l.split()[-3].rstrip(",")), float(l.split()[-1]))
+         for l in res.output.splitlines() if "residual/sigma" in l}
+    before, after = z["validation"]
+    assert after <= 0.5 * before, res.output
+    assert (twin_case / "models" / f"baseline_{hidden}.toml").exists()
+    # the ledger keeps calibration and validation apart
+    hist = runner.invoke(main, ["history", str(twin_case), "--json"])
+    subsets = {r["subset"] for r in json.loads(hist.output)}
+    assert {"calibration", "validation"} <= subsets
