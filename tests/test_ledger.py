@@ -63,3 +63,14 @@ def test_concurrent_appends_are_all_kept(case):
     assert errors == []
     df = ledger.read(c)
     assert df.entry.nunique() == 40 and len(df) == 80  # 2 models x 1 observable per entry
+
+
+def test_report_is_one_self_contained_page(runner, case):
+    for model in ("table:desmond", "cpm:classes=8"):
+        runner.invoke(main, ["compare", str(case), "--model", model, "--no-plot"])
+    res = runner.invoke(main, ["report", str(case)])
+    assert res.exit_code == 0, res.stderr
+    page = (case / "results" / "report.html").read_text()
+    assert page.startswith("<!doctype html>") and page.count("data:image/png;base64,") >= 4
+    assert "Residual map" in page and "Error ledger" in page and "cpm:classes=8" in page
+    assert "src=\"http" not in page  # nothing fetched from elsewhere

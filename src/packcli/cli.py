@@ -203,6 +203,22 @@ def history(case, out, as_json):
     click.echo(f"wrote {fig}")
 
 
+@main.command()
+@case_argument
+@click.option("--model", "models", multiple=True, help="Models to show (default: every model in the ledger).")
+@measurements_option
+@click.option("-o", "--out", "out", type=click.Path(dir_okay=False), help="HTML file (default CASE/results/report.html).")
+@handle_errors
+def report(case, models, measurement_files, out):
+    """One self-contained HTML page: measured vs every model, the residual map coloured by z, the
+    latest diagnosis, the ledger's error plot."""
+    from .case.loader import load_case
+    from .report import write_report
+
+    c = load_case(case, list(measurement_files) or None)
+    click.echo(f"wrote {write_report(c, out, list(models) or None)}")
+
+
 EXPERIMENT = click.Choice(["fill", "tap", "repose"])
 RESOLUTION = click.Choice(["quick", "default", "fine"])
 

@@ -18,7 +18,7 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
-from .diagnose import EXPERIMENT_OF, _predictions
+from .diagnose import EXPERIMENT_OF, _sweep, plan_of
 
 
 @dataclass
@@ -57,7 +57,6 @@ def _metrics(points, pred):
 def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, bounds=None, max_evals=8,
               replicates=None):
     from ..dem.models import load_model
-    from ..dem.sweep import run_sweep
     from ..effects import EFFECTS
 
     if effect_name not in EFFECTS:
@@ -84,8 +83,7 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
     if not (p.lo <= lo < hi <= p.hi and lo > 0):
         raise InputError(f"bounds must be positive and lie in the physical range {p.lo:g}..{p.hi:g}",
                          field="--bounds")
-    cal_exps = sorted({EXPERIMENT_OF[o] for o in on}, key=["tap", "repose"].index)
-    cal_mix = sorted({m for m, *_ in cal}, key=list(case.mixtures).index)
+    cal_plan = plan_of(meas[meas.observable.isin(on)])
     messages, evals = [], []
 
     def settings_at(x):
@@ -93,11 +91,9 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
 
     def chi2(x):
         name = f"{base.name}+{effect_name}={x:.6g}"
-        res = run_sweep(case, cal_exps, cal_mix, resolution=resolution, jobs=jobs, settings=settings_at(x),
-                        model=name, replicates=replicates)
+        pred, res = _sweep(case, settings_at(x), name, cal_plan, resolution, jobs, replicates)
         for st in res.failed:
             messages.append(f"{p.name} = {x:.4g}: run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
-        pred = _predictions(res.results)
         terms = [((m - pred[(mix, o)][0]) / math.hypot(s, pred[(mix, o)][1])) ** 2
                  for mix, o, m, s in cal if (mix, o) in pred]
         value = float(np.sum(terms)) if terms else 1e12
@@ -128,15 +124,11 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
             text += [f"{k} = {float(v):.6g}" for k, v in raw["contact"].items()]
     write_text(path, "\n".join(text) + "\n")
     # before and after on every measured point: calibration and validation sets apart
-    all_exps = sorted({EXPERIMENT_OF[o] for o in set(meas.observable)} | set(cal_exps), key=["tap", "repose"].index)
-    all_mix = sorted(set(meas.mixture), key=list(case.mixtures).index)
-    before = _predictions(run_sweep(case, all_exps, all_mix, resolution=resolution, jobs=jobs, settings=base.settings,
-                                    model=base.name, replicates=replicates).results)
-    after_run = run_sweep(case, all_exps, all_mix, resolution=resolution, jobs=jobs, settings=settings_at(best),
-                          model=new_name, replicates=replicates)
+    all_plan = plan_of(meas)
+    before, _ = _sweep(case, base.settings, base.name, all_plan, resolution, jobs, replicates)
+    after, after_run = _sweep(case, settings_at(best), new_name, all_plan, resolution, jobs, replicates)
     for st in after_run.failed:
         messages.append(f"validation run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
-    after = _predictions(after_run.results)
     calm = {o: {"before": m, "after": _metrics(cal, after).get(o)} for o, m in _metrics(cal, before).items()}
     valm = {o: {"before": m, "after": _metrics(val, after).get(o)} for o, m in _metrics(val, before).items()}
     z = {"calibration": {"before": _z_rmse(cal, before), "after": _z_rmse(cal, after)},

@@ -57,12 +57,35 @@ def _predictions(results: pd.DataFrame) -> dict:
     return out
 
 
-def _sweep(case, settings, name, experiments, mixtures, resolution, jobs, replicates):
+def plan_of(points_or_meas) -> dict:
+    """experiment -> the mixtures where one of its observables was measured (a repose run only
+    where an angle was measured: the funnel of a fines-rich mixture is the dearest run there is)."""
+    out: dict = {}
+    for r in points_or_meas.itertuples():
+        exp = EXPERIMENT_OF[r.observable]
+        out.setdefault(exp, [])
+        if r.mixture not in out[exp]:
+            out[exp].append(r.mixture)
+    return out
+
+
+class _Runs:
+    def __init__(self, results):
+        self.runs = [st for r in results for st in r.runs]
+        self.failed = [st for r in results for st in r.failed]
+
+
+def _sweep(case, settings, name, plan, resolution, jobs, replicates):
     from ..dem.sweep import run_sweep
 
-    res = run_sweep(case, experiments, mixtures, resolution=resolution, jobs=jobs, settings=settings, model=name,
-                    replicates=replicates)
-    return _predictions(res.results), res
+    order = list(case.mixtures)
+    pred, results = {}, []
+    for exp in sorted(plan, key=["tap", "repose"].index):
+        res = run_sweep(case, [exp], sorted(plan[exp], key=order.index), resolution=resolution, jobs=jobs,
+                        settings=settings, model=name, replicates=replicates)
+        pred.update(_predictions(res.results[res.results.experiment == exp]))
+        results.append(res)
+    return pred, _Runs(results)
 
 
 def probe_settings(base, effect):
@@ -122,9 +145,9 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(EXPERIMENT_OF))]
     if meas.empty:
         raise InputError("no measured bulk_pf, tap_pf or repose_deg to diagnose with", field="measurements")
-    experiments = sorted({EXPERIMENT_OF[o] for o in meas.observable} | {"tap"}, key=["tap", "repose"].index)
+    plan = plan_of(meas)
     mixtures = sorted(set(meas.mixture), key=list(case.mixtures).index)
-    base_pred, _ = _sweep(case, base.settings, base.name, experiments, mixtures, resolution, jobs, replicates)
+    base_pred, _ = _sweep(case, base.settings, base.name, plan, resolution, jobs, replicates)
     pts = []
     for r in meas.itertuples():
         if (r.mixture, r.observable) in base_pred:
@@ -144,7 +167,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     for n in names:
         eff = EFFECTS[n]
         settings, probe = probe_settings(base, eff)
-        pred, res = _sweep(case, settings, f"{base.name}+{n}", experiments, mixtures, resolution, jobs, replicates)
+        pred, res = _sweep(case, settings, f"{base.name}+{n}", plan, resolution, jobs, replicates)
         raw[n] = (np.array([pred.get((p.mixture, p.observable), (math.nan, 0))[0] - p.model
                             for p in points.itertuples()]),
                   {o: np.array([pred.get((m, o), (math.nan, 0))[0] - base_pred.get((m, o), (math.nan, 0))[0]
