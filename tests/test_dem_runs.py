@@ -79,7 +79,8 @@ def test_timestep_is_checked_in_the_deck(dem_runs):
     assert r.setup.timestep["fraction_of_rayleigh"] == pytest.approx(0.2)
     # no LIGGGHTS warning that the step is too large
     out = (dem_runs.base / st.run_id / "stdout.txt").read_text()
-    assert "time-step" not in out.lower() or "WARNING: time-step" not in out
+    warnings = [l for l in out.splitlines() if l.startswith("WARNING") and "time" in l.lower() and "step" in l.lower()]
+    assert warnings == []
     # hertz/history (+ rolling cdt) is on the compiled fast path: no whitelist warning
     assert st.whitelist_warnings == []
 
