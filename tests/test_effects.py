@@ -67,3 +67,24 @@ def test_bad_model_files(case_dir, text, msg):
 def test_unknown_model_name(case_dir):
     with pytest.raises(InputError, match="no model file"):
         load_model(load_case(case_dir), "nosuch")
+
+
+def test_triage_bond_number_from_the_stated_hamaker_constant(case_dir):
+
+    import pandas as pd
+
+    from packcli.loop.diagnose import triage
+
+    text = (case_dir / "case.toml").read_text().replace("true_density_g_cm3 = 6.28",
+                                                        "true_density_g_cm3 = 6.28\nhamaker_constant_j = 1e-19")
+    (case_dir / "case.toml").write_text(text)
+    case = load_case(case_dir)
+    assert case.hamaker_constant == 1e-19
+    pts = pd.DataFrame({"mixture": ["1:0", "1:1", "0:1"], "observable": ["tap_pf"] * 3,
+                        "residual": [0.03, 0.02, 0.01], "sigma": [0.01] * 3})
+    rows = triage(case, pts)
+    bond = [r for r in rows if r["group"] == "bond_number"]
+    assert len(bond) == 1
+    # finer powder, more cohesive relative to its weight: the residual grows with the fines fraction,
+    # and so does the Bond number -> positive correlation
+    assert bond[0]["correlation_with_z"] > 0.9

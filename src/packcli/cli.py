@@ -434,8 +434,11 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
 
     import signal
 
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
     # SIGTERM (a CI job cancelled, kill PID) stops the sweep like Ctrl-C: its LIGGGHTS runs are killed
-    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    signal.signal(signal.SIGTERM, stop)
     exps = [e.strip() for e in experiments.split(",") if e.strip()]
     mixes = [m.strip() for m in mixtures.split(",") if m.strip()] if mixtures else None
     prog = Progress(quiet)

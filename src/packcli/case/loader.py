@@ -77,6 +77,7 @@ class Case:
     experiments: dict = field(default_factory=dict)
     magnetic: dict = field(default_factory=dict)
     dem: object = None  # packcli.dem.settings.DemSettings
+    hamaker_constant: float | None = None  # J, [material] hamaker_constant_j
 
     @property
     def components(self) -> list[str]:
@@ -118,9 +119,11 @@ def load_case(path: str | Path, measurement_files: list[str | Path] | None = Non
     title = v.get_str(meta, "title", file=f, field="case", default="")
 
     material = v.get_table(raw, "material", file=f, field="")
-    v.check_keys(material, {"name", "true_density_g_cm3"}, file=f, field="material")
+    v.check_keys(material, {"name", "true_density_g_cm3", "hamaker_constant_j"}, file=f, field="material")
     v.get_str(material, "name", file=f, field="material", default="")
     true_density = v.get_positive(material, "true_density_g_cm3", file=f, field="material")
+    # optional: for the granular Bond number in diagnose's triage (metals ~1e-19 J)
+    hamaker = v.get_number(material, "hamaker_constant_j", file=f, field="material", default=None, lo=1e-22, hi=1e-17)
     if true_density > 25:
         raise InputError(f"{true_density:g} g/cm3 is denser than any material (osmium is 22.6)",
                          file=f, field="material.true_density_g_cm3")
@@ -148,6 +151,7 @@ def load_case(path: str | Path, measurement_files: list[str | Path] | None = Non
     measurements = _load_measurements(files, mixtures, defaults, true_density)
 
     case = Case(case_id, title, root, file, true_density, powders, mixtures, measurements, files, defaults)
+    case.hamaker_constant = hamaker
     _load_models(raw, f, root, case)
     case.experiments = _load_experiments(raw, f)
     case.magnetic = _load_magnetic(raw, f, mixtures)

@@ -18,6 +18,7 @@ from scipy.optimize import minimize_scalar
 
 from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
+from ..observables import display
 from .diagnose import EXPERIMENT_OF, _sweep, plan_of
 
 
@@ -48,8 +49,7 @@ def _metrics(points, pred):
     for obs in sorted({p[1] for p in points}):
         res = [(m - pred[(mix, o)][0]) for mix, o, m, s in points if o == obs and (mix, o) in pred]
         if res:
-            scale = 100.0 if obs.endswith("_pf") else 1.0
-            r = np.array(res) * scale
+            r = np.array(res) * display(obs)[0]
             out[obs] = {"n": len(r), "rmse": float(np.sqrt(np.mean(r**2))), "bias": float(r.mean())}
     return out
 

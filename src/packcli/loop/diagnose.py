@@ -109,7 +109,7 @@ def triage(case, points: pd.DataFrame) -> list:
     psds = [p.psd for p in case.powders.values()]
     d50 = [characteristic_diameter(p.psd, p.fit) for p in case.powders.values()]
     size_ratio = min(d50) / max(d50) if len(d50) > 1 else 1.0
-    hamaker = case.experiments.get("material", {}).get("hamaker_constant_j")
+    hamaker = case.hamaker_constant
     rows = []
     groups = {}
     for lab, mx in case.mixtures.items():
