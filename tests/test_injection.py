@@ -32,6 +32,7 @@ FIELDS = [
     ('reference_mixture = "0:8"', 'reference_mixture = "PAYLOAD"', "magnetic.reference_mixture"),
     ('target_mixture = "5:3"', 'target_mixture = "PAYLOAD"', "magnetic.target_mixture"),
     ('youngs_modulus_pa = 5e6', 'youngs_modulus_pa = "PAYLOAD"', "dem.contact.youngs_modulus_pa"),
+    ('container = "periodic"', 'container = "PAYLOAD"', "dem.fill.container"),
     ('orifice_diameter_mm = 2.5', 'orifice_diameter_mm = "PAYLOAD"', "experiments.repose.orifice_diameter_mm"),
 ]
 

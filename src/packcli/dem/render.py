@@ -88,6 +88,8 @@ def environment() -> jinja2.Environment:
 def contact_effects(contact: dict) -> list[str]:
     """The contact-model effects that are switched on (only those appear in the model line)."""
     on = []
+    if contact.get("surface_energy", 0.0) > 0:
+        on.append("adhesion_eepa")
     if contact["cohesion_energy_density"] > 0 or contact["wall_cohesion_energy_density"] > 0:
         on.append("cohesion")
     if contact["rolling_friction"] > 0 or contact["wall_rolling_friction"] > 0:
@@ -98,12 +100,15 @@ def contact_effects(contact: dict) -> list[str]:
 def contact_line(effects: list[str]) -> str:
     """``model hertz tangential history [cohesion sjkr] [rolling_friction cdt]``: all on the
     compiled fast path of LIGGGHTS 3.8 (shared/liggghts-notes.md); epsd2 rolling and sjkr2 are
-    not, and cost 9-23 % more for the same physics."""
-    parts = ["model hertz tangential history"]
+    not, and cost 9-23 % more for the same physics. With EEPA adhesion the normal model is
+    ``edinburgh`` and rolling resistance ``epsd2`` (with ``cdt`` an EEPA bed never settles:
+    effects/adhesion_eepa.py)."""
+    eepa = "adhesion_eepa" in effects
+    parts = ["model edinburgh tangential history" if eepa else "model hertz tangential history"]
     if "cohesion" in effects:
         parts.append("cohesion sjkr")
     if "rolling_resistance" in effects:
-        parts.append("rolling_friction cdt")
+        parts.append("rolling_friction epsd2" if eepa else "rolling_friction cdt")
     return " ".join(parts)
 
 

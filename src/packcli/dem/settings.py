@@ -58,12 +58,13 @@ class Contact:
     wall_rolling_friction: float = 0.0
     cohesion_energy_density: float = 0.0  # J/m3, SJKR
     wall_cohesion_energy_density: float = 0.0
+    surface_energy: float = 0.0  # J/m2 of the real powder, EEPA adhesion (effects/adhesion_eepa.py)
 
     RANGES = {
         "youngs_modulus_pa": (1e4, 1e12), "poisson_ratio": (0.0, 0.49), "restitution": (0.05, 0.99),
         "friction": (0.0, 2.0), "wall_friction": (0.0, 2.0), "rolling_friction": (0.0, 1.0),
         "wall_rolling_friction": (0.0, 1.0), "cohesion_energy_density": (0.0, 1e9),
-        "wall_cohesion_energy_density": (0.0, 1e9),
+        "wall_cohesion_energy_density": (0.0, 1e9), "surface_energy": (0.0, 10.0),
     }
 
 

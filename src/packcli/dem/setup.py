@@ -148,6 +148,14 @@ def _timestep(classes, density, contact, settings, v_max):
     if dt > settings.hertz_fraction * t_h:
         dt = settings.hertz_fraction * t_h
         limited = "Hertz"
+    if contact.surface_energy > 0:
+        # EEPA's viscous damping is much stiffer than Hertz's (effects/adhesion_eepa.py)
+        from ..effects.adhesion_eepa import DAMPING_STEP_FRACTION, VISCOUS_RESTITUTION, damping_time
+
+        t_d = damping_time(r_min, density, E, nu, VISCOUS_RESTITUTION)
+        if dt > DAMPING_STEP_FRACTION * t_d:
+            dt = DAMPING_STEP_FRACTION * t_d
+            limited = "EEPA damping"
     return dt, {"rayleigh_time": t_r, "hertz_time": t_h, "v_max": v_max, "fraction_of_rayleigh": dt / t_r,
                 "fraction_of_hertz": dt / t_h, "limited_by": limited,
                 "overlap_ratio": hertz_overlap_ratio(r_min, density, E, nu, v_max)}
@@ -213,6 +221,10 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     chunk_steps = max(200, int(math.ceil(chunk_time / dt)))
     max_chunks = max(2, int(math.ceil(max(s.max_settle_time_s, 3 * fall_time) / (chunk_steps * dt))))
     contact = asdict(s.contact)
+    if s.contact.surface_energy > 0:
+        from ..effects.adhesion_eepa import deck_values
+
+        contact["eepa"] = deck_values(contact, s.size_scale)
     return RunSetup(experiment, mixture, resolution, int(seed), n_types, n_types, classes, density, contact,
                     list(effects), dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
                     s.settle_ke_ratio, geometry, protocol, int(mpi))

@@ -8,13 +8,14 @@ parameter values into changed DEM settings; nothing else in packcli needs to kno
 
 from __future__ import annotations
 
+from .adhesion_eepa import ADHESION_EEPA
 from .base import Effect, Parameter, apply_effects
 from .cohesion import COHESION
 from .psd_width import PSD_WIDTH
 from .rolling_resistance import ROLLING_RESISTANCE
 from .wall import WALL_ADHESION, WALL_FRICTION
 
-EFFECTS: dict[str, Effect] = {e.name: e for e in (COHESION, ROLLING_RESISTANCE, WALL_FRICTION, WALL_ADHESION,
-                                                 PSD_WIDTH)}
+EFFECTS: dict[str, Effect] = {e.name: e for e in (COHESION, ADHESION_EEPA, ROLLING_RESISTANCE, WALL_FRICTION,
+                                                 WALL_ADHESION, PSD_WIDTH)}
 
 __all__ = ["EFFECTS", "Effect", "Parameter", "apply_effects"]

@@ -27,6 +27,10 @@ class Effect:
     fragment: str | None  # template fragment it adds (templates/fragments/<fragment>.lmp.j2)
     contact_fields: dict  # parameter name -> DemSettings.contact field(s) it sets
     settings_fields: dict = dataclasses.field(default_factory=dict)  # parameter -> DemSettings field
+    # parameter values at which the effect is switched on with (almost) no strength, for an effect
+    # whose switching-on changes more than its strength (EEPA: another normal and rolling model);
+    # diagnose measures its response from there and reports the switch's own shift apart
+    reference: dict | None = None
 
     def parameter(self, name: str) -> Parameter:
         for p in self.parameters:

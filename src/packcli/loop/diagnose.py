@@ -13,6 +13,11 @@
    range — the explained fraction is computed with the fit capped at the range's edge, since an
    effect explains only what it can do at a physical strength; and the points that carry the
    evidence. All candidates are judged on the same points (those where every one gave a number).
+   A probe that gives no number at a point (a cohesive powder arching over the funnel's orifice)
+   is weakened there (x0.3, twice at most) and the response taken per unit of the parameter, so
+   one strong probe does not throw the repose angles out of every candidate's evidence. An effect
+   whose switching-on changes more than its strength (EEPA: another normal and rolling model)
+   has its response measured from itself at zero strength; the switch's own shift is reported.
 3. Verdicts: two candidates whose weighted responses are nearly collinear (cos > 0.95) and
    explain about as much cannot be told apart by these data — the observable the DEM predicts
    where their responses differ most is named as the measurement that would. A misfit within the
@@ -86,6 +91,21 @@ def _sweep(case, settings, name, plan, resolution, jobs, replicates):
         pred.update(_predictions(res.results[res.results.experiment == exp]))
         results.append(res)
     return pred, _Runs(results)
+
+
+WEAKER_PROBES = 2  # how many times a probe that gives no number somewhere is weakened there
+WEAKER_FACTOR = 0.3
+
+
+def _continuous(effect) -> bool:
+    return not effect.settings_fields  # psd_width's size classes cannot be weakened by a factor
+
+
+def _shown(obs, delta):
+    from ..observables import display
+
+    k, unit = display(obs)
+    return f"{k * delta:+.2f} {unit}".rstrip()
 
 
 def probe_settings(base, effect):
@@ -163,19 +183,60 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     # every candidate's response first; then all are judged on the points where every one of
     # them gave a number (a run that failed or did not settle leaves its point out for all, so
     # no candidate looks better for having fewer points)
-    raw, runs_failed, probes = {}, {}, {}
+    raw, runs_failed, probes, switch_notes = {}, {}, {}, []
     for n in names:
         eff = EFFECTS[n]
+        pname = eff.parameters[0].name
         settings, probe = probe_settings(base, eff)
         pred, res = _sweep(case, settings, f"{base.name}+{n}", plan, resolution, jobs, replicates)
-        raw[n] = (np.array([pred.get((p.mixture, p.observable), (math.nan, 0))[0] - p.model
-                            for p in points.itertuples()]),
-                  {o: np.array([pred.get((m, o), (math.nan, 0))[0] - base_pred.get((m, o), (math.nan, 0))[0]
-                                for m in mixtures]) for o in DEM_OBSERVABLES})
         runs_failed[n] = sum(not s.ok for s in res.runs)
+        ref_pred = base_pred
+        now = eff.reference[pname] if eff.reference else current_value(base.settings, eff, pname)
+        if eff.reference:
+            # the response is the effect's strength alone: measured from the effect at no strength
+            ref_settings = eff.apply(base.settings, eff.validate(eff.reference))
+            ref_pred, ref_res = _sweep(case, ref_settings, f"{base.name}+{n}-zero", plan, resolution, jobs,
+                                       replicates)
+            runs_failed[n] += sum(not s.ok for s in ref_res.runs)
+            shift = []
+            for o in sorted(set(meas.observable)):
+                d = [ref_pred[k][0] - base_pred[k][0] for k in base_pred if k[1] == o and k in ref_pred]
+                if d:
+                    shift.append(f"{o} by {_shown(o, float(np.mean(d)))} on average ({len(d)} points)")
+            switch_notes.append(f"{n} at zero strength is not the model: switching it on moves "
+                                f"{', '.join(shift) or 'nothing measured'}; its response is measured from there")
+        # response per unit of the parameter at each point, each from the strongest probe that gave a
+        # number there: a probe that arches the funnel (no flow) is weakened for those points only
+        strength = {k: probe[pname] for k in pred}
+        missing = [k for k in ref_pred if k not in pred]
+        for attempt in range(1, WEAKER_PROBES + 1):
+            if not missing or not _continuous(eff):
+                break
+            weaker = now + (probe[pname] - now) * WEAKER_FACTOR**attempt
+            wset = eff.apply(base.settings, eff.validate({**probe, pname: weaker}))
+            wplan = plan_of(pd.DataFrame([{"mixture": m, "observable": o} for m, o in missing]))
+            wpred, wres = _sweep(case, wset, f"{base.name}+{n}+weak{attempt}", wplan, resolution, jobs, replicates)
+            runs_failed[n] += sum(not s.ok for s in wres.runs)
+            for k in missing:
+                if k in wpred:
+                    pred[k], strength[k] = wpred[k], weaker
+            notes_weak = [f"{m} {o}" for m, o in missing if (m, o) in wpred]
+            if notes_weak:
+                switch_notes.append(f"{n}: the probe gave no number at {', '.join(notes_weak)}; measured there at "
+                                    f"{pname} = {weaker:g} {eff.parameters[0].unit}")
+            missing = [k for k in missing if k not in wpred]
+
+        def per_unit(key):
+            if key not in pred or key not in ref_pred or strength[key] == now:
+                return math.nan
+            return (pred[key][0] - ref_pred[key][0]) / (strength[key] - now)
+
+        span = probe[pname] - now  # responses are reported per probe strength (per-unit x span)
+        raw[n] = (np.array([per_unit((p.mixture, p.observable)) * span for p in points.itertuples()]),
+                  {o: np.array([per_unit((m, o)) * span for m in mixtures]) for o in DEM_OBSERVABLES})
         probes[n] = probe
     common = np.all([np.isfinite(raw[n][0]) for n in names], axis=0) if names else np.ones(len(points), bool)
-    notes = []
+    notes = list(switch_notes)
     if not common.all():
         left = [f"{points.mixture.iloc[i]} {points.observable.iloc[i]}" for i in np.where(~common)[0]]
         notes.append(f"left out (a candidate gave no number there): {', '.join(left)}")
@@ -192,7 +253,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         a = max(0.0, float(Rw @ rw_c) / denom) if denom > 0 else 0.0
         (pname, pval), = probes[n].items() if len(probes[n]) == 1 else [next(iter(probes[n].items()))]
         p = eff.parameter(pname)
-        now = current_value(base.settings, eff, pname)
+        now = eff.reference[pname] if eff.reference else current_value(base.settings, eff, pname)
         implied = now + a * (pval - now)
         # an effect can explain only what it does inside its physical range: the fit is capped there
         edge = p.hi if pval >= now else p.lo

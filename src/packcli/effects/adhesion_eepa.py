@@ -1,0 +1,104 @@
+"""Adhesion through the Edinburgh elasto-plastic adhesion model (EEPA; Thakur, Morrissey, Sun,
+Chen & Ooi, Granular Matter 16 (2014) 383), the contact model the paper used in EDEM (section 2.3:
+"constant pull-off force, contact plasticity ratio"). LIGGGHTS 3.8: ``model edinburgh``.
+
+A contact loads along Hertz (F = k1 d^1.5), unloads along a stiffer branch k2 = k1 / (1 - lambda_p)
+(plastic overlap remains), and pulls apart with an adhesive branch whose depth is set by the
+surface energy (JKR pull-off 1.5 pi gamma a, capped by the plastic history): adhesion grows with
+how hard a contact was pressed. Fines are the more adhesive (pull-off ~ R against weight ~ R^3).
+It loosens a poured bed, raises the Hausner ratio and the angle of repose. Fragment:
+templates/fragments/adhesion_eepa.lmp.j2.
+
+How packcli sets it up (each point measured with LIGGGHTS 3.8 here, tests/test_eepa.py):
+* one free parameter, the surface energy of the *real* powder; the deck gets gamma * size_scale^2,
+  which keeps the granular Bond number (pull-off / weight ~ gamma / R^2) of the real powder;
+* the plasticity ratio is not free: it is chosen so that a non-adhesive impact has the case's
+  coefficient of restitution (``plastic_restitution`` below is the closed form; a two-body
+  LIGGGHTS collision reproduces it within 0.2 %), so switching EEPA on adds adhesion and changes
+  nothing else;
+* the model's viscous damping uses k1 in N/m^1.5 as if it were N/m (``normal_model_edinburgh.h``),
+  which at DEM overlaps is ~50x the Hertz damping and blew up every run at restitution 0.5; the
+  deck therefore gives EEPA a near-elastic viscous restitution (0.95) and the plasticity does the
+  dissipating, and the time step is kept below 0.2 of the damping time;
+* rolling resistance with EEPA is ``epsd2``: ``edinburgh`` + ``cdt`` never settled (kinetic energy
+  stuck at ~1e-9 J in a 55-sphere bed for 0.5 s), ``edinburgh`` + ``epsd2`` settles like Hertz.
+  No EEPA combination is on LIGGGHTS' fast path except ``tangential no_history``, which has no
+  static friction; packcli keeps ``tangential history`` like the baseline.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .base import Effect, Parameter
+
+VISCOUS_RESTITUTION = 0.95  # the EEPA deck's viscous part (see the module text)
+OVERLAP_EXPONENT = 1.5  # Hertzian loading branch (Thakur et al. 2014, n = 3/2)
+ADHESION_EXPONENT = 1.5  # adhesive branch exponent (Thakur et al. 2014 use 1.5)
+DAMPING_STEP_FRACTION = 0.2  # dt <= this x (m_eff / damping coefficient)
+
+ADHESION_EEPA = Effect(
+    name="adhesion_eepa",
+    description="elasto-plastic adhesion (Edinburgh EEPA, the paper's EDEM model): load-dependent pull-off",
+    moves=("bulk_pf", "tap_pf", "repose_deg"),
+    parameters=(Parameter("surface_energy", "J/m2", 0.0, 1.0, 1e-3,
+                          "surface energy of the real powder (the deck scales it by size_scale^2)"),),
+    fragment="adhesion_eepa",
+    contact_fields={"surface_energy": "surface_energy"},
+    # EEPA at zero adhesion is not the Hertz baseline (plastic contacts, epsd2 rolling; measured on
+    # the test case: bulk PF 1-2 points lower, a 1:0 heap 11 deg instead of none)
+    reference={"surface_energy": 1e-9},
+)
+
+
+def plastic_restitution(plasticity_ratio: float) -> float:
+    """Coefficient of restitution of a non-adhesive EEPA impact without viscous damping: the
+    energy given back along the unloading branch k2 (d^1.5 - dp^1.5) over the energy stored along
+    k1 d^1.5, with dp^1.5 = lambda_p dmax^1.5. Independent of the impact speed."""
+    lam = float(plasticity_ratio)
+    if not 0.0 <= lam < 1.0:
+        raise ValueError("plasticity ratio must be in [0, 1)")
+    if lam == 0.0:
+        return 1.0
+    r = 1.0 - lam  # k1 / k2
+    q = lam ** (2.0 / 3.0)  # dp / dmax
+    returned = (0.4 * (1.0 - q**2.5) - lam * (1.0 - q)) / r  # in units of k1 dmax^2.5
+    return math.sqrt(max(returned, 0.0) / 0.4)
+
+
+def plasticity_ratio_for(restitution: float, viscous_restitution: float = VISCOUS_RESTITUTION) -> float:
+    """The plasticity ratio whose plastic restitution times the viscous one is ``restitution``."""
+    from scipy.optimize import brentq
+
+    target = restitution / viscous_restitution
+    if target >= 1.0:
+        return 0.0
+    return float(brentq(lambda lam: plastic_restitution(lam) - target, 0.0, 1.0 - 1e-12, xtol=1e-12))
+
+
+def deck_surface_energy(surface_energy: float, size_scale: float) -> float:
+    """Surface energy for the scaled-up particles with the real powder's Bond number."""
+    return surface_energy * size_scale**2
+
+
+def damping_time(radius: float, density: float, E: float, nu: float, viscous_restitution: float) -> float:
+    """m_eff / gamma_n of LIGGGHTS' edinburgh model for two equal spheres of this radius."""
+    m_eff = 0.5 * density * 4.0 / 3.0 * math.pi * radius**3
+    y_eff = E / (2.0 * (1.0 - nu * nu))
+    kn = 4.0 / 3.0 * y_eff * math.sqrt(0.5 * radius)
+    ln_e = math.log(viscous_restitution)
+    gamma = math.sqrt(4.0 * m_eff * kn / (1.0 + (math.pi / ln_e) ** 2))
+    return m_eff / gamma
+
+
+def deck_values(contact: dict, size_scale: float) -> dict:
+    """What the fragment needs, from the validated contact table."""
+    lam = plasticity_ratio_for(contact["restitution"])
+    return {
+        "surface_energy_deck": deck_surface_energy(contact["surface_energy"], size_scale),
+        "plasticity_ratio": lam,
+        "unloading_stiffness": 1.0 / (1.0 - lam),
+        "viscous_restitution": VISCOUS_RESTITUTION,
+        "overlap_exponent": OVERLAP_EXPONENT,
+        "adhesion_exponent": ADHESION_EXPONENT,
+    }

@@ -1,0 +1,151 @@
+"""The EEPA adhesion effect (LIGGGHTS ``model edinburgh``): its closed forms, its deck, and real runs."""
+
+import math
+import re
+import subprocess
+
+import pytest
+
+from packcli.case.loader import load_case
+from packcli.dem.profile import Profile
+from packcli.dem.render import contact_line, render
+from packcli.dem.setup import build_setup
+from packcli.effects import EFFECTS
+from packcli.effects.adhesion_eepa import (deck_surface_energy, deck_values, plastic_restitution,
+                                           plasticity_ratio_for)
+
+from conftest import DEM_CASE
+
+
+def test_plastic_restitution_limits_and_trend():
+    assert plastic_restitution(0.0) == 1.0  # elastic: everything comes back
+    assert plastic_restitution(1e-9) == pytest.approx(1.0, abs=1e-4)
+    values = [plastic_restitution(x / 10) for x in range(10)]
+    assert all(a > b for a, b in zip(values, values[1:]))  # more plastic, less rebound
+    assert plastic_restitution(0.999) < 0.05
+    with pytest.raises(ValueError):
+        plastic_restitution(1.0)
+
+
+def test_plasticity_ratio_inverts_the_restitution():
+    for e in (0.3, 0.5, 0.8):
+        lam = plasticity_ratio_for(e, viscous_restitution=0.95)
+        assert plastic_restitution(lam) * 0.95 == pytest.approx(e, rel=1e-9)
+    assert plasticity_ratio_for(0.99, viscous_restitution=0.95) == 0.0
+
+
+def test_surface_energy_keeps_the_bond_number():
+    # pull-off 1.5 pi gamma R against weight ~ R^3: gamma R / R^3 unchanged when R is scaled by s
+    g, s = 2e-3, 10.0
+    assert deck_surface_energy(g, s) * (s * 1.0) / (s * 1.0) ** 3 == pytest.approx(g * 1.0 / 1.0**3)
+
+
+@pytest.fixture(scope="module")
+def eepa_case():
+    return load_case(DEM_CASE)
+
+
+def _settings(case, **contact):
+    import dataclasses
+
+    return dataclasses.replace(case.dem, contact=dataclasses.replace(case.dem.contact, **contact))
+
+
+def test_deck_switches_the_normal_model_and_only_with_the_effect(eepa_case):
+    plain = render(build_setup(eepa_case, "0:1", "fill", resolution="quick"), "3.8.0").files["in.deck"].decode()
+    s = _settings(eepa_case, surface_energy=2e-3, rolling_friction=0.2, wall_rolling_friction=0.2)
+    setup = build_setup(eepa_case, "0:1", "fill", resolution="quick", settings=s)
+    deck = render(setup, "3.8.0").files["in.deck"].decode()
+    assert "edinburgh" not in plain and "surfaceEnergy" not in plain
+    assert "pair_style gran model edinburgh tangential history rolling_friction epsd2" in deck
+    assert "wall/gran model edinburgh tangential history rolling_friction epsd2" in deck
+    vals = deck_values(setup.contact, s.size_scale)
+    gam = re.search(r"surfaceEnergy peratomtypepair (\d+) (.*)", deck)
+    n = int(gam.group(1))
+    assert [float(x) for x in gam.group(2).split()] == pytest.approx([2e-3 * s.size_scale**2] * n * n)
+    k2 = re.search(r"UnloadingStiffness peratomtypepair \d+ (\S+)", deck)
+    assert float(k2.group(1)) == pytest.approx(vals["unloading_stiffness"], rel=1e-8)
+    # the case's restitution is carried by the plasticity; the viscous part is near-elastic
+    rest = re.search(r"coefficientRestitution peratomtypepair \d+ (\S+)", deck)
+    assert float(rest.group(1)) == vals["viscous_restitution"]
+    assert plastic_restitution(vals["plasticity_ratio"]) * vals["viscous_restitution"] == pytest.approx(
+        eepa_case.dem.contact.restitution)
+    assert contact_line(["adhesion_eepa"]) == "model edinburgh tangential history"
+
+
+def test_model_file_with_eepa(tmp_path, eepa_case):
+    import shutil
+
+    from packcli.dem.models import load_model
+
+    d = tmp_path / "case"
+    shutil.copytree(DEM_CASE, d)
+    (d / "models").mkdir()
+    (d / "models" / "eepa.toml").write_text("[effects.adhesion_eepa]\nsurface_energy = 5e-3\n")
+    m = load_model(load_case(d), "eepa")
+    assert m.settings.contact.surface_energy == 5e-3
+    assert EFFECTS["adhesion_eepa"].parameter("surface_energy").unit == "J/m2"
+
+
+COLLISION = """atom_style granular
+atom_modify map array
+boundary f f f
+newton off
+communicate single vel yes
+units si
+region domain block -0.01 0.01 -0.01 0.01 -0.001 0.01 units box
+create_box 1 domain
+neighbor 0.0001 bin
+neigh_modify delay 0
+fix m1 all property/global youngsModulus peratomtype 5e6
+fix m2 all property/global poissonsRatio peratomtype 0.3
+fix m3 all property/global coefficientRestitution peratomtypepair 1 0.99999
+fix m4 all property/global coefficientFriction peratomtypepair 1 0.5
+fix e1 all property/global coefficientAdhesionStiffness peratomtypepair 1 0
+fix e2 all property/global UnloadingStiffness peratomtypepair 1 {k2}
+fix e3 all property/global pullOffForce peratomtypepair 1 0
+fix e4 all property/global surfaceEnergy peratomtypepair 1 0
+fix e5 all property/global adhesionExponent scalar 1.5
+fix e6 all property/global overlapExponent scalar 1.5
+pair_style gran model edinburgh tangential history
+pair_coeff * *
+fix floor all wall/gran model edinburgh tangential history primitive type 1 zplane 0.0
+create_atoms 1 single 0 0 0.0006 units box
+set atom 1 diameter 0.001 density 6280
+velocity all set 0 0 -{v0} units box
+timestep 1e-7
+fix integr all nve/sphere
+variable vz equal vz[1]
+thermo_style custom step v_vz
+thermo 1000
+run 20000
+"""
+
+
+@pytest.mark.liggghts
+@pytest.mark.parametrize("plasticity", [0.3, 0.7])
+@pytest.mark.parametrize("v0", [0.2, 1.0])
+def test_liggghts_edinburgh_rebound_is_the_plastic_restitution(tmp_path, liggghts, plasticity, v0):
+    # a 1 mm sphere hits a wall head-on with (almost) no viscous damping: the rebound speed over
+    # the impact speed must be plastic_restitution(lambda), whatever the speed
+    (tmp_path / "in.deck").write_text(COLLISION.format(k2=1.0 / (1.0 - plasticity), v0=v0))
+    out = subprocess.run([Profile.from_env().binary(), "-in", "in.deck", "-echo", "none", "-log", "none"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120).stdout
+    vz = [float(x) for x in re.findall(r"^\s+\d+\s+(\S+)\s*$", out, re.M)]
+    assert vz[0] == pytest.approx(-v0) and vz[-1] > 0
+    assert vz[-1] / v0 == pytest.approx(plastic_restitution(plasticity), rel=0.005)
+
+
+@pytest.mark.liggghts
+def test_adhesive_powder_packs_looser_and_arches_the_funnel(dem_runs):
+    _, none = dem_runs("fill", "0:1", contact={"surface_energy": 1e-9})
+    _, sticky = dem_runs("fill", "0:1", contact={"surface_energy": 2e-2}, max_settle_time_s=1.0)
+    assert none.ok and sticky.ok, (none.message, sticky.message)
+    # measured: 0.47 -> 0.43 on this 136-sphere bed (replicate sd 0.01)
+    assert sticky.result["bulk_pf"] < none.result["bulk_pf"] - 0.02
+    # without adhesion the funnel discharges and leaves a heap; with it the powder arches over the
+    # orifice (measured here: flows up to 3e-3 J/m2, arches from 5e-3) - never a number
+    _, flows = dem_runs("repose", "1:0", contact={"surface_energy": 1e-9})
+    _, arch = dem_runs("repose", "1:0", contact={"surface_energy": 1e-2})
+    assert flows.ok and flows.result["passed_fraction"] > 0.9, (flows.failure, flows.message)
+    assert not arch.ok and arch.failure == "no_flow" and "repose_deg" not in (arch.result or {})
