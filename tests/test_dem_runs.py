@@ -216,3 +216,13 @@ def test_side_walls_loosen_the_packing(dem_runs):
     assert open_.ok, open_.message
     assert open_.result["bulk_pf"] > walled.result["bulk_pf"] + 0.02
     assert 0.5 < open_.result["bulk_pf"] < 0.66  # loose-to-close random packing of frictional spheres
+
+
+def test_version_probe_leaves_no_file_behind(tmp_path, monkeypatch, liggghts):
+    # measured: `liggghts -h` writes log.liggghts into the working directory (it did, into a case folder)
+    from packcli.dem.profile import Profile, _version
+
+    monkeypatch.chdir(tmp_path)
+    _version.cache_clear()
+    assert Profile.from_env().version().startswith("LIGGGHTS")
+    assert list(tmp_path.iterdir()) == []

@@ -61,8 +61,13 @@ class Profile:
 
 @functools.lru_cache(maxsize=8)
 def _version(binary: str) -> str:
+    import tempfile
+
+    # in a scratch folder: LIGGGHTS writes log.liggghts into the working directory even for -h
     try:
-        out = subprocess.run([binary, "-h"], capture_output=True, text=True, timeout=30).stdout
+        with tempfile.TemporaryDirectory(prefix="packcli-version-") as scratch:
+            out = subprocess.run([binary, "-log", "none", "-h"], capture_output=True, text=True, timeout=30,
+                                 cwd=scratch).stdout
     except (OSError, subprocess.TimeoutExpired) as exc:
         raise SetupError(f"cannot run {binary} -h: {exc}") from None
     m = re.search(r"LIGGGHTS \(Version ([^,)]+)", out)
