@@ -23,7 +23,7 @@ from .settings import Contact, DemSettings
 
 
 @dataclass
-class DemModel:
+class ModelFile:
     name: str
     settings: DemSettings
     effects: dict = field(default_factory=dict)  # effect name -> validated parameter values
@@ -35,14 +35,14 @@ def model_path(case, name: str) -> Path:
     return case.root / "models" / f"{name}.toml"
 
 
-def load_model(case, name: str = "baseline") -> DemModel:
+def load_model(case, name: str = "baseline") -> ModelFile:
     from ..effects import EFFECTS
 
     v.check_text(name, file=None, field="--model", pattern=v.NAME_RE)
     path = model_path(case, name)
     if not path.exists():
         if name == "baseline":
-            return DemModel("baseline", case.dem, {}, "the case's [dem] table")
+            return ModelFile("baseline", case.dem, {}, "the case's [dem] table")
         raise InputError(f"no model file (expected {path})", field="--model")
     f = str(path)
     try:
@@ -68,4 +68,4 @@ def load_model(case, name: str = "baseline") -> DemModel:
         eff = EFFECTS[ename]
         effects[ename] = eff.validate(values, file=f, field="effects")
         settings = eff.apply(settings, effects[ename])
-    return DemModel(name, settings, effects, desc, path)
+    return ModelFile(name, settings, effects, desc, path)
