@@ -1,6 +1,5 @@
 """The EEPA adhesion effect (LIGGGHTS ``model edinburgh``): its closed forms, its deck, and real runs."""
 
-import math
 import re
 import subprocess
 

@@ -22,6 +22,9 @@ from ..observables import display
 from .diagnose import EXPERIMENT_OF, _sweep, plan_of
 
 
+MISSING_PENALTY = 1e6  # chi^2 added per calibration point without a number
+
+
 @dataclass
 class Calibration:
     model: str  # the new model's name
@@ -96,15 +99,22 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
             messages.append(f"{p.name} = {x:.4g}: run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
         terms = [((m - pred[(mix, o)][0]) / math.hypot(s, pred[(mix, o)][1])) ** 2
                  for mix, o, m, s in cal if (mix, o) in pred]
-        value = float(np.sum(terms)) if terms else 1e12
+        missing = len(cal) - len(terms)
+        # a value at which a measured point gives no number (a funnel that arches where the real
+        # powder flowed) cannot be the answer: it may not win by having fewer terms
+        value = float(np.sum(terms)) + MISSING_PENALTY * missing
+        if missing:
+            messages.append(f"{p.name} = {x:.4g}: {missing} calibration point(s) without a number; "
+                            f"that value counts as infeasible")
         evals.append((float(x), value, len(terms)))
         return value
 
-    opt = minimize_scalar(lambda u: chi2(10.0**u), bounds=(math.log10(lo), math.log10(hi)), method="bounded",
-                          options={"maxiter": max(3, int(max_evals)), "xatol": 0.01})
-    best = float(10.0**opt.x)
-    if all(n == 0 for _, _, n in evals):
-        raise CalculationFailed(f"every calibration run of {effect_name} failed: {messages[:3]}")
+    minimize_scalar(lambda u: chi2(10.0**u), bounds=(math.log10(lo), math.log10(hi)), method="bounded",
+                    options={"maxiter": max(3, int(max_evals)), "xatol": 0.01})
+    if all(v >= MISSING_PENALTY for _, v, _ in evals):
+        raise CalculationFailed(f"no value of {p.name} in {lo:g}..{hi:g} gave a number at every calibration "
+                                f"point: {messages[:3]}")
+    best = min(evals, key=lambda e: e[1])[0]  # the best value evaluated (the bounded method's answer is one)
     sigma = _curvature_sigma(evals, best)
     new_name = f"{base.name}_{effect_name}"
     path = case.root / "models" / f"{new_name}.toml"
@@ -140,7 +150,7 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
 def _curvature_sigma(evals, best):
     """Delta chi^2 = 1 half-width of a parabola (in log10 of the parameter) through the three to
     five evaluations nearest the minimum, turned back into the parameter's unit."""
-    ok = [e for e in evals if e[2] > 0 and e[0] > 0]
+    ok = [e for e in evals if e[2] > 0 and e[0] > 0 and e[1] < MISSING_PENALTY]
     pts = sorted(ok, key=lambda e: abs(math.log10(e[0] / best)))[:5]
     us = np.array([math.log10(e[0]) for e in pts])
     ys = np.array([e[1] for e in pts])
