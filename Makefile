@@ -2,10 +2,14 @@
 PY ?= python3
 CASE ?= cases/fe-amorphous-bimodal
 OUT ?= results/paper
-RESOLUTION ?= default
+RESOLUTION ?= quick
+REPLICATES ?= 2
 JOBS ?= 2
+CANDIDATES ?= cohesion,adhesion_eepa,rolling_resistance,wall_friction,wall_adhesion
+EFFECT ?= adhesion_eepa
+DEM_OPTS = --resolution $(RESOLUTION) --replicates $(REPLICATES) --jobs $(JOBS)
 
-.PHONY: demo test install install-test liggghts analytic dem
+.PHONY: demo test install install-test liggghts analytic dem loop
 
 # LIGGGHTS from Debian (needs root for apt-get); recommends (paraview) are not needed
 liggghts:
@@ -29,9 +33,19 @@ analytic: install
 
 # The DEM part: sweep the paper case (cached runs) and hold it against the measurements
 dem: install
-	packcli sweep $(CASE) --resolution $(RESOLUTION) --jobs $(JOBS)
+	packcli sweep $(CASE) $(DEM_OPTS)
 	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) --model cpm:classes=8 --model table:edem \
 	  -o $(OUT)/dem-$(RESOLUTION)
+
+# The validation loop on the paper case (about an hour on 2 cores; every run is cached): which
+# effect is missing, EFFECT calibrated on the two angles of repose only, Table 2 before and after
+loop: dem
+	packcli diagnose $(CASE) --candidates $(CANDIDATES) $(DEM_OPTS) -o $(OUT)/diagnose
+	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
+	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) \
+	  --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) --model table:edem --model table:desmond \
+	  -o $(OUT)/loop
+	packcli report $(CASE)
 
 demo: analytic dem
 
