@@ -52,7 +52,7 @@ class DemModel:
             runs = pd.read_csv(runs_path)
             rep = runs[runs.experiment == "repose"]
             for mix, g in rep.groupby("mixture"):
-                if len(g) and (g.failure.fillna("") == "no_flow").all():
+                if len(g) and (g.failure.astype(object).fillna("") == "no_flow").all():
                     recs.append(dict(mixture=mix, observable="repose_deg", value=float("nan"), outcome="no_flow",
                                      note=f"{len(g)} run(s), all no flow"))
         if not recs:
