@@ -40,7 +40,7 @@ dem: install
 # The validation loop on the paper case (about an hour on 2 cores; every run is cached): which
 # effect is missing, EFFECT calibrated on the two angles of repose only, Table 2 before and after
 loop: dem
-	packcli diagnose $(CASE) --candidates $(CANDIDATES) $(DEM_OPTS) -o $(OUT)/diagnose
+	packcli diagnose $(CASE) --candidates $(CANDIDATES) $(DEM_OPTS) -o $(CASE)/results/diagnose-baseline-$(RESOLUTION)
 	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
 	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) \
 	  --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) --model table:edem --model table:desmond \
