@@ -3,8 +3,10 @@ runs, write the new model file, and predict the other observables — calibratio
 errors reported apart, never merged.
 
 The fit is a bounded one-dimensional minimisation (scipy's bounded Brent method, few
-evaluations: each is a sweep) of chi^2 on the calibration points; the uncertainty is where a
-parabola through the evaluations near the minimum rises by one (Delta chi^2 = 1). Failed or
+evaluations: each is a sweep) of chi^2 on the calibration points, weighted by the measurements'
+uncertainties (not the evaluation's own replicate scatter, which would reward noisy runs); the
+uncertainty is where a parabola through the evaluations near the minimum rises by one (Delta
+chi^2 = 1), so it holds the measurement error, not the DEM's replicate noise. Failed or
 unsettled runs give no number: their points are left out of that evaluation, with a message.
 """
 
@@ -97,8 +99,10 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
         pred, res = _sweep(case, settings_at(x), name, cal_plan, resolution, jobs, replicates)
         for st in res.failed:
             messages.append(f"{p.name} = {x:.4g}: run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
-        terms = [((m - pred[(mix, o)][0]) / math.hypot(s, pred[(mix, o)][1])) ** 2
-                 for mix, o, m, s in cal if (mix, o) in pred]
+        # weighted by the measurement's sigma alone: with the evaluation's own replicate SEM in the
+        # denominator a noisier evaluation looks better (measured on the paper case: S repose
+        # 26.3 +- 2.7 deg beat 29.2 +- 0.1 deg and stopped the search far below the angle)
+        terms = [((m - pred[(mix, o)][0]) / s) ** 2 for mix, o, m, s in cal if (mix, o) in pred]
         missing = len(cal) - len(terms)
         # a value at which a measured point gives no number (a funnel that arches where the real
         # powder flowed) cannot be the answer: it may not win by having fewer terms
