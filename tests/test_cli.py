@@ -231,3 +231,17 @@ def test_dem_model_reports_no_flow_outcome(tmp_path):
     assert c.outcomes == [{"model": "dem:resolution=quick", "mixture": "0:1", "observable": "repose_deg",
                            "measured": "no_flow", "predicted": "no_flow", "agree": True}]
     assert c.metrics["dem:resolution=quick"]["tap_pf"]["n"] == 1
+
+
+def test_atomic_writes_get_ordinary_permissions(tmp_path):
+    # mkstemp's 0600 must not survive into a results file that colleagues read
+    import os
+
+    from packcli.fileio import write_text
+
+    mask = os.umask(0o022)
+    try:
+        p = write_text(tmp_path / "a.csv", "x\n")
+    finally:
+        os.umask(mask)
+    assert p.stat().st_mode & 0o777 == 0o644
