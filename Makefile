@@ -37,7 +37,7 @@ dem: install
 	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) --model cpm:classes=8 --model table:edem \
 	  -o $(OUT)/dem-$(RESOLUTION)
 
-# The validation loop on the paper case (about an hour on 2 cores; every run is cached): which
+# The validation loop on the paper case (about two hours on 2 cores; every run is cached): which
 # effect is missing, EFFECT calibrated on the two angles of repose only, Table 2 before and after
 loop: dem
 	packcli diagnose $(CASE) --candidates $(CANDIDATES) $(DEM_OPTS) -o $(CASE)/results/diagnose-baseline-$(RESOLUTION)
