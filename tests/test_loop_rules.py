@@ -68,4 +68,4 @@ def test_diagnose_weakens_a_probe_that_arches_the_funnel(case, monkeypatch):
     assert calls[2][1] == {"repose": ["0:1"]}  # only the point that gave no number is rerun
     assert set(d.points.observable) == {"tap_pf", "repose_deg"}
     assert d.ranking[0]["points_used"] == 4
-    assert any("measured there at cohesion_energy_density = 15000" in n for n in d.notes)
+    assert any("measured there at cohesion_energy_density = 1.5e+04 J/m3" in n for n in d.notes)

@@ -183,7 +183,8 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     # every candidate's response first; then all are judged on the points where every one of
     # them gave a number (a run that failed or did not settle leaves its point out for all, so
     # no candidate looks better for having fewer points)
-    raw, runs_failed, probes, switch_notes = {}, {}, {}, []
+    raw, runs_failed, probes, nows, switch_notes = {}, {}, {}, {}, []
+    measured = list(zip(points.mixture, points.observable))
     for n in names:
         eff = EFFECTS[n]
         pname = eff.parameters[0].name
@@ -191,7 +192,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         pred, res = _sweep(case, settings, f"{base.name}+{n}", plan, resolution, jobs, replicates)
         runs_failed[n] = sum(not s.ok for s in res.runs)
         ref_pred = base_pred
-        now = eff.reference[pname] if eff.reference else current_value(base.settings, eff, pname)
+        now = nows[n] = eff.reference[pname] if eff.reference else current_value(base.settings, eff, pname)
         if eff.reference:
             # the response is the effect's strength alone: measured from the effect at no strength
             ref_settings = eff.apply(base.settings, eff.validate(eff.reference))
@@ -208,7 +209,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         # response per unit of the parameter at each point, each from the strongest probe that gave a
         # number there: a probe that arches the funnel (no flow) is weakened for those points only
         strength = {k: probe[pname] for k in pred}
-        missing = [k for k in ref_pred if k not in pred]
+        missing = [k for k in measured if k in ref_pred and k not in pred]
         for attempt in range(1, WEAKER_PROBES + 1):
             if not missing or not _continuous(eff):
                 break
@@ -223,7 +224,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
             notes_weak = [f"{m} {o}" for m, o in missing if (m, o) in wpred]
             if notes_weak:
                 switch_notes.append(f"{n}: the probe gave no number at {', '.join(notes_weak)}; measured there at "
-                                    f"{pname} = {weaker:g} {eff.parameters[0].unit}")
+                                    f"{pname} = {weaker:.3g} {eff.parameters[0].unit}")
             missing = [k for k in missing if k not in wpred]
 
         def per_unit(key):
@@ -253,7 +254,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         a = max(0.0, float(Rw @ rw_c) / denom) if denom > 0 else 0.0
         (pname, pval), = probes[n].items() if len(probes[n]) == 1 else [next(iter(probes[n].items()))]
         p = eff.parameter(pname)
-        now = eff.reference[pname] if eff.reference else current_value(base.settings, eff, pname)
+        now = nows[n]
         implied = now + a * (pval - now)
         # an effect can explain only what it does inside its physical range: the fit is capped there
         edge = p.hi if pval >= now else p.lo
