@@ -234,14 +234,11 @@ def test_dem_model_reports_no_flow_outcome(tmp_path):
 
 
 def test_atomic_writes_get_ordinary_permissions(tmp_path):
-    # mkstemp's 0600 must not survive into a results file that colleagues read
-    import os
+    # mkstemp's 0600 must not survive into a results file that colleagues read: the file gets
+    # what the process's umask gives any new file
+    from packcli import fileio
 
-    from packcli.fileio import write_text
-
-    mask = os.umask(0o022)
-    try:
-        p = write_text(tmp_path / "a.csv", "x\n")
-    finally:
-        os.umask(mask)
-    assert p.stat().st_mode & 0o777 == 0o644
+    p = fileio.write_text(tmp_path / "a.csv", "x\n")
+    plain = tmp_path / "b.csv"
+    plain.write_text("x\n")
+    assert p.stat().st_mode & 0o777 == plain.stat().st_mode & 0o777 == 0o666 & ~fileio._UMASK

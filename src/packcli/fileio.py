@@ -18,17 +18,22 @@ def atomic_path(path: str | Path):
     try:
         yield Path(tmp)
         # mkstemp makes the file 0600; a result file gets the permissions of any file written here
-        os.chmod(tmp, 0o666 & ~_umask())
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
 
 
-def _umask() -> int:
+def _read_umask() -> int:
+    # read once, at import: os.umask can only be read by setting it, which is not safe while
+    # the sweep's threads create files
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+_UMASK = _read_umask()
 
 
 def write_text(path: str | Path, text: str) -> Path:

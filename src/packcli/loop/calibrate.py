@@ -7,7 +7,8 @@ evaluations: each is a sweep) of chi^2 on the calibration points, weighted by th
 uncertainties (not the evaluation's own replicate scatter, which would reward noisy runs); the
 uncertainty is where a parabola through the evaluations near the minimum rises by one (Delta
 chi^2 = 1), so it holds the measurement error, not the DEM's replicate noise. Failed or
-unsettled runs give no number: their points are left out of that evaluation, with a message.
+unsettled runs give no number (with a message); a value that leaves a calibration point without
+one counts as infeasible, so it cannot win by having fewer terms.
 """
 
 from __future__ import annotations
