@@ -148,22 +148,18 @@ def test_dem_command_errors(runner, tmp_path, args, expect, code):
     assert len(lines) == 1 and expect in lines[0] and "Traceback" not in res.stderr
 
 
-def test_analyse_of_a_folder_without_dumps_is_a_read_error(runner, tmp_path):
+def test_analyse_of_a_folder_never_run_gives_no_numbers(runner, tmp_path):
     res = runner.invoke(main, ["render", str(DATA / "dem_case"), "--experiment", "fill", "--mixture", "1:1",
                                "--resolution", "quick", "-o", str(tmp_path / "r")])
     assert res.exit_code == 0
     res = runner.invoke(main, ["analyse", str(tmp_path / "r")])
-    assert res.exit_code == 2 and "dump file missing" in res.stderr
-    # a garbled dump: one line naming the file and the frame, exit 2
-    (tmp_path / "r" / "fill.dump").write_text("ITEM: TIMESTEP\n1\nITEM: NUMBER OF ATOMS\n2\nITEM: BOX BOUNDS ff ff ff\n"
-                                              "0 1\n0 1\n0 1\nITEM: ATOMS id type x y z radius\n1 1 0 0 0 x\n")
-    res = runner.invoke(main, ["analyse", str(tmp_path / "r")])
     lines = res.stderr.strip().splitlines()
-    assert res.exit_code == 2 and len(lines) == 1 and "fill.dump: timestep 1" in lines[0]
+    assert res.exit_code == 1 and len(lines) == 1 and "no finished run to analyse" in lines[0]
+    assert res.stdout == ""
     # render refuses to overwrite a folder with files in it
     res = runner.invoke(main, ["render", str(DATA / "dem_case"), "--experiment", "fill", "--mixture", "1:1",
                                "-o", str(tmp_path / "r")])
-    assert res.exit_code == 2 and "not empty" in res.stderr
+    assert res.exit_code == 2 and "not an empty folder" in res.stderr
 
 
 def test_case_makefile_reruns_only_what_changed(tmp_path):

@@ -125,7 +125,9 @@ def test_error_line_is_a_crash(tmp_path, dem_case, liggghts):
     from packcli.dem.runner import execute
 
     r = _render(dem_case)
-    r.files["in.deck"] = r.files["in.deck"].replace(b"pair_coeff * *", b"pair_coeff * * nonsense")
+    # a model LIGGGHTS does not know: the deck passes packcli's command check, LIGGGHTS stops with ERROR
+    r.files["in.deck"] = r.files["in.deck"].replace(b"pair_style gran model hertz", b"pair_style gran model nonsense")
+    assert b"model nonsense" in r.files["in.deck"]
     st = execute(r, tmp_path)
     assert st.failure == "crashed" and st.message.startswith("ERROR")
 

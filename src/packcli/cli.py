@@ -7,6 +7,7 @@ for bad input and 1 for failed calculations. No traceback reaches the user.
 from __future__ import annotations
 
 import functools
+import math
 import sys
 
 import click
@@ -22,6 +23,89 @@ class PackcliClickError(click.ClickException):
 
     def show(self, file=None):
         click.echo(f"error: {self.format_message()}", err=True)
+
+
+class OneLineUsageError(click.ClickException):
+    """click's own option errors (a bad --timeout, a missing --model) as one line, like ours."""
+
+    exit_code = 2
+
+    def show(self, file=None):
+        click.echo(f"error: {one_line(self.format_message())}", err=True)
+
+
+class PackcliGroup(click.Group):
+    def _one_line(self, call, *args, **kwargs):
+        try:
+            return call(*args, **kwargs)
+        except click.UsageError as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":  # plain `packcli`: the help, as click shows it
+                raise
+            where = f"{exc.ctx.command_path}: " if exc.ctx is not None else ""
+            raise OneLineUsageError(where + exc.format_message()) from None
+
+    def make_context(self, *args, **kwargs):
+        return self._one_line(super().make_context, *args, **kwargs)
+
+    def invoke(self, ctx):
+        return self._one_line(super().invoke, ctx)
+
+
+class Seconds(click.ParamType):
+    """A wall-clock limit: finite, positive, at most 30 days (nan would switch the limit off)."""
+
+    name = "seconds"
+
+    def convert(self, value, param, ctx):
+        try:
+            x = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number of seconds", param, ctx)
+        if not (math.isfinite(x) and 0 < x <= 30 * 86400):
+            self.fail(f"must be a positive number of seconds, at most 30 days (got {value})", param, ctx)
+        return x
+
+
+class CommaList(click.ParamType):
+    """Comma-separated names: no empty item, none twice (8:0,8:0 is not two replicates)."""
+
+    name = "list"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, list):
+            return value
+        items = [s.strip() for s in str(value).split(",")]
+        if not any(items) or not all(items):
+            self.fail(f"{value!r} has an empty item (give comma-separated names)", param, ctx)
+        twice = next((s for i, s in enumerate(items) if s in items[:i]), None)
+        if twice is not None:
+            self.fail(f"{twice!r} is given twice", param, ctx)
+        return items
+
+
+def timeout_option(f):
+    return click.option("--timeout", "timeout_s", type=Seconds(), default=3600.0, show_default=True,
+                        help="Wall-clock limit per run, s.")(f)
+
+
+def interruptible(f):
+    """Ctrl-C and SIGTERM stop a command that runs LIGGGHTS at once: its runs are killed, queued
+    ones cancelled, nothing half-done is recorded. Installed explicitly: a process started with
+    SIGINT ignored (a background job of a script) would otherwise run on through Ctrl-C."""
+    @functools.wraps(f)
+    def wrapper(*args, **kwargs):
+        import signal
+
+        def stop(signum, frame):
+            raise KeyboardInterrupt
+
+        old = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            return f(*args, **kwargs)
+        finally:
+            for s, h in old.items():
+                signal.signal(s, h)
+    return wrapper
 
 
 def handle_errors(f):
@@ -53,7 +137,7 @@ def _dump(obj):
     click.echo(dumps(obj), nl=False)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.group(cls=PackcliGroup, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="packcli")
 def main():
     """packcli: compare powder packing measurements (tap/bulk density, angle of repose) with
@@ -231,33 +315,35 @@ RESOLUTION = click.Choice(["quick", "default", "fine"])
               "default 0.005 and repose_deg=1.")
 @click.option("--seed", type=click.IntRange(1, 10**6), default=1, show_default=True)
 @click.option("-o", "--out", "out_path", required=True, type=click.Path(dir_okay=False), help="Measurements CSV to write.")
-@click.option("--observables", default="tap_pf,bulk_pf,repose_deg", show_default=True)
-@click.option("--mixtures", default=None, help="Comma-separated (default: all; repose where the case measured it).")
+@click.option("--observables", type=CommaList(), default="tap_pf,bulk_pf,repose_deg", show_default=True)
+@click.option("--mixtures", type=CommaList(), default=None,
+              help="Comma-separated (default: all; repose where the case measured it).")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
+@interruptible
 @handle_errors
 def synth(case, truth, noise, seed, out_path, observables, mixtures, resolution, jobs):
     """Write measurements made by a 'truth' DEM model plus noise, in the measurement schema: data
     with a hidden effect."""
     from .workflows import run_synth
 
-    _, rows = run_synth(case, truth, out_path, noise_items=noise, seed=seed,
-                        observables=[o.strip() for o in observables.split(",") if o.strip()],
-                        mixtures=[m.strip() for m in mixtures.split(",")] if mixtures else None,
-                        resolution=resolution, jobs=jobs)
+    _, rows = run_synth(case, truth, out_path, noise_items=noise, seed=seed, observables=observables,
+                        mixtures=mixtures, resolution=resolution, jobs=jobs)
     click.echo(f"wrote {out_path}: {len(rows)} observations from truth model {truth}")
 
 
 @main.command("diagnose")
 @case_argument
 @click.option("--model", "model_name", default="baseline", show_default=True, help="DEM model (CASE/models/NAME.toml).")
-@click.option("--candidates", default=None, help="Comma-separated effects (default: every effect not in the model).")
+@click.option("--candidates", type=CommaList(), default=None,
+              help="Comma-separated effects (default: every effect not in the model).")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--replicates", type=click.IntRange(1, 100), default=None)
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
 @click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False), help="Output folder.")
 @json_option
+@interruptible
 @handle_errors
 def diagnose_cmd(case, model_name, candidates, resolution, replicates, jobs, measurement_files, out_dir, as_json):
     """Which physical effect is the model missing? Runs each candidate effect at its probe strength
@@ -265,9 +351,7 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, jobs, mea
     from .loop.diagnose import format_diagnosis, to_document
     from .workflows import run_diagnose
 
-    _, d, out = run_diagnose(case, model_name, resolution=resolution,
-                             candidates=[c.strip() for c in candidates.split(",")] if candidates else None,
-                             jobs=jobs, replicates=replicates, measurement_files=list(measurement_files) or None,
+    _, d, out = run_diagnose(case, model_name, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates, measurement_files=list(measurement_files) or None,
                              out_dir=out_dir)
     if as_json:
         _dump(to_document(d))
@@ -280,12 +364,14 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, jobs, mea
 @case_argument
 @click.option("--model", "model_name", default="baseline", show_default=True)
 @click.option("--add", "effect", required=True, help="The effect to add and fit (one parameter).")
-@click.option("--on", "on", required=True, help="Comma-separated calibration observables, e.g. repose_deg.")
+@click.option("--on", "on", type=CommaList(), required=True,
+              help="Comma-separated calibration observables, e.g. repose_deg.")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--replicates", type=click.IntRange(1, 100), default=None)
 @click.option("--max-evals", type=click.IntRange(3, 50), default=8, show_default=True, help="DEM sweeps for the fit.")
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
+@interruptible
 @handle_errors
 def calibrate_cmd(case, model_name, effect, on, resolution, replicates, max_evals, jobs, measurement_files):
     """Fit an added effect on chosen observables over real DEM runs, write the new model file,
@@ -293,7 +379,7 @@ def calibrate_cmd(case, model_name, effect, on, resolution, replicates, max_eval
     from .loop.calibrate import format_calibration
     from .workflows import run_calibrate
 
-    _, c = run_calibrate(case, model_name, effect, [o.strip() for o in on.split(",") if o.strip()],
+    _, c = run_calibrate(case, model_name, effect, on,
                          resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
                          measurement_files=list(measurement_files) or None)
     click.echo(format_calibration(c), nl=False)
@@ -359,23 +445,28 @@ def render(case, experiment, mixture, out_dir, resolution, seed, mpi):
 
 @main.command()
 @click.argument("folder", type=click.Path(file_okay=False))
-@click.option("--timeout", "timeout_s", type=float, default=3600.0, show_default=True, help="Wall-clock limit, s.")
+@timeout_option
 @click.option("--mpi", type=click.IntRange(1, 64), default=None, help="MPI ranks (default: as rendered).")
 @click.option("--force", is_flag=True, help="Run again even if the folder holds a finished run.")
+@click.option("--allow-edited-deck", is_flag=True,
+              help="Run a deck that differs from the one rendered (it must still pass the command check).")
 @click.option("--quiet", is_flag=True, help="No progress line.")
 @json_option
+@interruptible
 @handle_errors
-def run(folder, timeout_s, mpi, force, quiet, as_json):
-    """Run a rendered folder with LIGGGHTS; writes status.json (and result.json). Exit 1 if it failed."""
-    from .workflows import _meta_of, run_run
+def run(folder, timeout_s, mpi, force, allow_edited_deck, quiet, as_json):
+    """Run a rendered folder with LIGGGHTS; writes status.json (and result.json). Exit 1 if it failed.
+    Only a deck that matches its render-time digest and uses only packcli's own commands runs."""
+    from .dem.run_folder import stage_names
+    from .workflows import run_folder_meta, run_run
 
-    meta = _meta_of(folder)
-    taps = int(meta.get("protocol", {}).get("taps", 0) or 0)
-    stages = {"repose": ["heap"]}.get(meta["experiment"], ["fill"] + [f"tap{i}" for i in range(1, taps + 1)])
+    meta = run_folder_meta(folder)
+    stages = stage_names(meta)
     # planned steps: the time cap of every stage (the settle gate usually stops far earlier)
     cap = len(stages) * meta["max_chunks"] * meta["chunk_steps"]
     prog = Progress(quiet, stages, cap)
-    st = run_run(folder, timeout_s=timeout_s, mpi=mpi, force=force, on_progress=prog.stage)
+    st = run_run(folder, timeout_s=timeout_s, mpi=mpi, force=force, on_progress=prog.stage,
+                 allow_edited=allow_edited_deck)
     prog.close()
     if as_json:
         click.echo(st.to_json(), nl=False)
@@ -410,14 +501,16 @@ def analyse(folder, as_json):
 
 @main.command()
 @case_argument
-@click.option("--experiments", default="tap,repose", show_default=True, help="Comma-separated: fill, tap, repose.")
-@click.option("--mixtures", default=None, help="Comma-separated mixture labels (default: all; repose: where measured).")
+@click.option("--experiments", type=CommaList(), default="tap,repose", show_default=True,
+              help="Comma-separated: fill, tap, repose.")
+@click.option("--mixtures", type=CommaList(), default=None,
+              help="Comma-separated mixture labels (default: all; repose: where measured).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True, help="Runs at once.")
 @click.option("--mpi", type=click.IntRange(1, 64), default=1, show_default=True, help="MPI ranks per run.")
 @click.option("--resolution", type=RESOLUTION, default="default", show_default=True)
 @click.option("--replicates", type=click.IntRange(1, 100), default=None, help="Seeds per point (default: by resolution).")
 @click.option("--force", is_flag=True, help="Rerun finished runs.")
-@click.option("--timeout", "timeout_s", type=float, default=3600.0, show_default=True, help="Wall-clock limit per run, s.")
+@timeout_option
 @click.option("--quiet", is_flag=True, help="No progress lines.")
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
               help="local: a pool of --jobs runs on this machine; dask: a dask.distributed cluster.")
@@ -425,6 +518,7 @@ def analyse(folder, as_json):
 @click.option("--model", "model_name", default="baseline", show_default=True,
               help="DEM model: CASE/models/NAME.toml (baseline = the case's [dem] table).")
 @json_option
+@interruptible
 @handle_errors
 def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force, timeout_s, quiet, executor, scheduler,
           model_name, as_json):
@@ -432,19 +526,10 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
     `packcli compare CASE --model dem` reads."""
     from .workflows import run_sweep
 
-    import signal
-
-    def stop(signum, frame):
-        raise KeyboardInterrupt
-
-    # SIGTERM (a CI job cancelled, kill PID) stops the sweep like Ctrl-C: its LIGGGHTS runs are killed
-    signal.signal(signal.SIGTERM, stop)
-    exps = [e.strip() for e in experiments.split(",") if e.strip()]
-    mixes = [m.strip() for m in mixtures.split(",") if m.strip()] if mixtures else None
     prog = Progress(quiet)
     if scheduler and executor != "dask":
         raise PackcliClickError(InputError("--scheduler goes with --executor dask", field="--scheduler"))
-    c, res = run_sweep(case, exps, mixes, resolution=resolution, replicates=replicates, jobs=jobs, mpi=mpi,
+    c, res = run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs, mpi=mpi,
                        force=force, timeout_s=timeout_s, on_event=prog.run_done, executor=executor, scheduler=scheduler,
                        model=model_name)
     prog.close()

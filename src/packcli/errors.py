@@ -26,10 +26,26 @@ class InputError(PackcliError):
         super().__init__(one_line(f"{where}: {message}" if where else message))
 
 
+def is_control(c: str) -> bool:
+    """C0 and C1 control characters, DEL, and the Unicode line and paragraph separators: none may
+    appear in a name, and none is printed raw (U+009B is a terminal's CSI)."""
+    import unicodedata
+
+    return unicodedata.category(c) in ("Cc", "Zl", "Zp") and c != "\t"
+
+
 def one_line(text: str) -> str:
     """Escape control characters so an error message is always exactly one printable line,
     whatever a bad input file put into the names it quotes."""
-    return "".join(c if c >= " " or c == "\t" else repr(c)[1:-1] for c in text)
+    return "".join(c.encode("unicode_escape").decode() if is_control(c) else c for c in text)
+
+
+def excerpt(text: str, limit: int = 40) -> str:
+    """A short, escaped quotation of what an input file holds (a header, a cell): an error names
+    the place to fix, it never prints a file's content beyond this."""
+    s = str(text)
+    quoted = repr(s[:limit])
+    return quoted[:-1] + "..." + quoted[-1] if len(s) > limit else quoted
 
 
 class SetupError(PackcliError):

@@ -3,17 +3,12 @@ observable. Output folders are named by slugs, never by raw model specs (no colo
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 from . import __version__
+from .case.validate import slug
 from .fileio import dumps, write_text
 from .plots import comparison_figure, save
-
-
-def slug(text: str) -> str:
-    s = re.sub(r"[^a-z0-9._-]+", "-", text.lower()).strip("-")
-    return s[:80] or "x"
 
 
 def default_compare_dir(case, model_names) -> Path:

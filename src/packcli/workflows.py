@@ -102,7 +102,7 @@ def run_render(case_path, experiment, mixture, out_dir, *, resolution="default",
     from .dem.profile import Profile
     from .dem.render import render
     from .dem.setup import build_setup
-    from .fileio import atomic_path
+    from .fileio import write_all
 
     case = load_case(case_path)
     setup = build_setup(case, mixture, experiment, resolution=resolution, seed=seed, mpi=mpi)
@@ -112,40 +112,40 @@ def run_render(case_path, experiment, mixture, out_dir, *, resolution="default",
         version = "unknown"
     rendered = render(setup, version)
     out = Path(out_dir)
-    if out.exists() and any(out.iterdir()):
-        raise InputError("folder exists and is not empty", file=str(out), field="-o")
-    for name, content in rendered.files.items():
-        with atomic_path(out / name) as tmp:
-            tmp.write_bytes(content)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise InputError("exists and is not an empty folder", file=str(out), field="-o")
+    write_all({out / name: content for name, content in rendered.files.items()})
     return rendered, out
 
 
-def _meta_of(folder):
-    import json
+def run_folder_meta(folder) -> dict:
+    from .dem.run_folder import read_meta
 
-    p = Path(folder) / "meta.json"
-    if not p.exists():
-        raise InputError("not a rendered run folder (no meta.json; see packcli render)", file=str(folder))
-    try:
-        return json.loads(p.read_text())
-    except ValueError:
-        raise InputError("meta.json is not valid JSON", file=str(p)) from None
+    return read_meta(folder)
 
 
-def run_run(folder, *, timeout_s=3600.0, mpi=None, force=False, on_progress=None):
-    """Run a rendered folder in place; record status.json (and result.json when it finished)."""
+def run_run(folder, *, timeout_s=3600.0, mpi=None, force=False, on_progress=None, allow_edited=False):
+    """Run a rendered folder in place; record status.json (and result.json when it finished).
+
+    The deck and meshes must be the ones rendered (their digest), unless ``allow_edited``, and
+    the deck must pass the command check either way. What an earlier run wrote is removed
+    first, status.json before anything else: a run stopped half-way leaves no status, so it is
+    never mistaken for a finished one, and a failed rerun leaves no old result behind."""
     from .dem.experiments import read_results
     from .dem.profile import Profile
-    from .dem.runner import STATUS_FILE, collect, explode_limit_of, load_status, run_in_folder
+    from .dem.run_folder import STATUS_FILE, check_inputs, clear_outputs, read_meta
+    from .dem.runner import collect, explode_limit_of, load_status, run_in_folder
     from .fileio import write_text
 
     folder = Path(folder)
-    meta = _meta_of(folder)
+    meta = read_meta(folder)
     old = load_status(folder)
     if old is not None and not force and old.status == "finished":
         old.cached = True
         return old
-    profile = Profile.from_env(mpi if mpi is not None else meta.get("mpi", 1))
+    check_inputs(folder, meta, allow_edited=allow_edited)
+    clear_outputs(folder)
+    profile = Profile.from_env(mpi if mpi is not None else meta["mpi"])
     limit = explode_limit_of(meta["geometry"], meta["estimated_particles"], meta["mean_particle_mass"])
     st = run_in_folder(folder, meta["run_id"], profile=profile, timeout_s=timeout_s, explode_limit=limit,
                        on_progress=on_progress)
@@ -155,10 +155,24 @@ def run_run(folder, *, timeout_s=3600.0, mpi=None, force=False, on_progress=None
 
 
 def run_analyse(folder):
+    """The observables of a finished run folder. A run that did not finish (or was never run)
+    gives no numbers; every number read from its dumps passes the physical checks."""
     from .dem.experiments import read_results
+    from .dem.run_folder import read_meta
+    from .dem.runner import load_status
+    from .errors import CalculationFailed
 
-    meta = _meta_of(folder)
-    return meta, read_results(Path(folder), meta)
+    folder = Path(folder)
+    meta = read_meta(folder)
+    st = load_status(folder)
+    if st is None:
+        raise CalculationFailed(f"{folder}: no finished run to analyse (no readable status.json: run it with "
+                                "packcli run)")
+    if st.status != "finished":
+        why = f" ({st.failure}: {st.message})" if st.failure else f" ({st.message})" if st.message else ""
+        raise CalculationFailed(f"{folder}: the run ended as {st.status}{why}; a run that did not finish gives "
+                                "no numbers")
+    return meta, read_results(folder, meta)
 
 
 def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,

@@ -14,6 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..errors import InputError
+from ..fileio import CONFIG_CAP, read_text
 from ..observables import DENSITY_TO_PF, OBSERVABLES
 from ..particles.psd import psd_from_spec
 from . import validate as v
@@ -73,11 +74,13 @@ class Case:
     desmond_constants: dict[str, DesmondConstants] = field(default_factory=dict)
     desmond_default: str | None = None
     moments_table: pd.DataFrame | None = None
+    moments_table_file: Path | None = None
     tables: dict[str, TableModel] = field(default_factory=dict)
     experiments: dict = field(default_factory=dict)
     magnetic: dict = field(default_factory=dict)
     dem: object = None  # packcli.dem.settings.DemSettings
     hamaker_constant: float | None = None  # J, [material] hamaker_constant_j
+    psd_files: list[Path] = field(default_factory=list)  # tabulated PSDs the powders were read from
 
     @property
     def components(self) -> list[str]:
@@ -90,6 +93,31 @@ class Case:
     def results_dir(self) -> Path:
         return self.root / "results"
 
+    def input_files(self) -> list[Path]:
+        """Every file this case was read from, and its DEM model files: no output may replace one."""
+        files = [self.file, *self.measurement_files, *self.psd_files, *(t.file for t in self.tables.values())]
+        if self.moments_table_file is not None:
+            files.append(self.moments_table_file)
+        models = self.root / "models"
+        if models.is_dir():
+            files += sorted(models.glob("*.toml"))
+        return files
+
+    def refuse_overwriting_inputs(self, paths, field: str = "-o"):
+        """An output path that is one of the case's input files is refused before anything is written."""
+        inputs = {_real(p) for p in self.input_files()}
+        for p in paths:
+            if _real(p) in inputs:
+                raise InputError("is an input file of the case: packcli will not write over it (choose another "
+                                 "output path)", file=str(p), field=field)
+
+
+def _real(p) -> Path:
+    try:
+        return Path(p).resolve()
+    except (OSError, RuntimeError):
+        return Path(p).absolute()
+
 
 def case_file_of(path: str | Path) -> Path:
     p = Path(path)
@@ -100,16 +128,26 @@ def case_file_of(path: str | Path) -> Path:
     return p
 
 
+def parse_toml(path: Path) -> dict:
+    """A TOML input file (case.toml, a model file): regular, under the size cap, UTF-8 with or
+    without a byte-order mark; every way it can be malformed is one InputError."""
+    f = str(path)
+    text = read_text(path, CONFIG_CAP)
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"is not valid TOML ({exc})", file=f) from None
+    except ValueError as exc:  # e.g. an integer of more than 4300 digits
+        raise InputError(f"is not valid TOML ({str(exc)[:80]})", file=f) from None
+    except RecursionError:
+        raise InputError("is not valid TOML (nested too deeply)", file=f) from None
+
+
 def load_case(path: str | Path, measurement_files: list[str | Path] | None = None) -> Case:
     """Read and validate a case. ``measurement_files`` replaces the case's own list."""
     file = case_file_of(path)
     f = str(file)
-    try:
-        raw = tomllib.loads(file.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"is not valid TOML ({exc})", file=f) from None
-    except UnicodeDecodeError:
-        raise InputError("is not UTF-8 text", file=f) from None
+    raw = parse_toml(file)
     root = file.parent
     v.check_keys(raw, TOP_KEYS, file=f, field="")
 
@@ -128,7 +166,7 @@ def load_case(path: str | Path, measurement_files: list[str | Path] | None = Non
         raise InputError(f"{true_density:g} g/cm3 is denser than any material (osmium is 22.6)",
                          file=f, field="material.true_density_g_cm3")
 
-    powders = _load_powders(raw, f, root)
+    powders, psd_files = _load_powders(raw, f, root)
     mixtures = _load_mixtures(raw, f, powders)
     # powders follow the component order, so the first component is every plot's x axis
     powders = {c: powders[c] for c in next(iter(mixtures.values())).mass_fractions}
@@ -144,14 +182,14 @@ def load_case(path: str | Path, measurement_files: list[str | Path] | None = Non
         for i, n in enumerate(names):
             if not isinstance(n, str):
                 raise InputError(f"must be a string (got {n!r})", file=f, field=f"measurements.files[{i}]")
-            v.check_text(n, file=f, field=f"measurements.files[{i}]")
-            files.append(root / n)
+            files.append(v.case_path(root, n, file=f, field=f"measurements.files[{i}]"))
     else:
         files = [Path(p) for p in measurement_files]
     measurements = _load_measurements(files, mixtures, defaults, true_density)
 
     case = Case(case_id, title, root, file, true_density, powders, mixtures, measurements, files, defaults)
     case.hamaker_constant = hamaker
+    case.psd_files = psd_files
     _load_models(raw, f, root, case)
     case.experiments = _load_experiments(raw, f)
     case.magnetic = _load_magnetic(raw, f, mixtures)
@@ -161,11 +199,11 @@ def load_case(path: str | Path, measurement_files: list[str | Path] | None = Non
     return case
 
 
-def _load_powders(raw, f, root) -> dict[str, Powder]:
+def _load_powders(raw, f, root) -> tuple[dict[str, Powder], list[Path]]:
     tab = v.get_table(raw, "powders", file=f, field="")
     if not tab:
         raise InputError("needs at least one powder", file=f, field="powders")
-    out = {}
+    out, files = {}, []
     for name, spec, fld in v.named_tables(tab, "powders", file=f):
         v.check_keys(spec, {"description", "psd"}, file=f, field=fld)
         desc = v.get_str(spec, "description", file=f, field=fld, default="")
@@ -181,7 +219,9 @@ def _load_powders(raw, f, root) -> dict[str, Powder]:
         v.check_keys(psd_spec, allowed, file=f, field=f"{fld}.psd")
         psd, fit = psd_from_spec(psd_spec, file=f, field=f"{fld}.psd", base_dir=root)
         out[name] = Powder(name, psd, fit, desc)
-    return out
+        if kind == "table":
+            files.append(v.case_path(root, psd_spec["file"], file=f, field=f"{fld}.psd.file"))
+    return out, files
 
 
 def _load_mixtures(raw, f, powders) -> dict[str, Mixture]:
@@ -216,6 +256,14 @@ def _load_mixtures(raw, f, powders) -> dict[str, Mixture]:
         if total <= 0:
             raise InputError("mass ratios are all zero", file=f, field=fld)
         out[label] = Mixture(label, r, {c: x / total for c, x in zip(comps, r)})
+    # a label names run folders (8:0 -> 8-0): two labels must not name the same one
+    seen = {}
+    for label in out:
+        other = seen.setdefault(v.slug(label), label)
+        if other != label:
+            raise InputError(f"{label!r} and {other!r} name the same run folder ({v.slug(label)!r}): give them "
+                             "labels that differ in more than case or punctuation", file=f,
+                             field=f'mixtures.ratios."{label}"')
     return out
 
 
@@ -295,11 +343,12 @@ def _load_models(raw, f, root, case: Case):
         case.desmond_default = default or next(iter(case.desmond_constants), None)
         mt = v.get_str(d, "moments_table", file=f, field="models.desmond", default=None)
         if mt is not None:
-            case.moments_table = read_moments_table(root / mt, case.mixtures)
+            case.moments_table_file = v.case_path(root, mt, file=f, field="models.desmond.moments_table")
+            case.moments_table = read_moments_table(case.moments_table_file, case.mixtures)
     tables = v.get_table(models, "tables", file=f, field="models", default={})
     for name, spec, fld in v.named_tables(tables, "models.tables", file=f):
         v.check_keys(spec, {"file", "description"}, file=f, field=fld)
-        path = root / v.get_str(spec, "file", file=f, field=fld)
+        path = v.case_path(root, v.get_str(spec, "file", file=f, field=fld), file=f, field=f"{fld}.file")
         data = read_observations(path, case.mixtures)
         case.tables[name] = TableModel(name, path, v.get_str(spec, "description", file=f, field=fld, default=""),
                                        data)

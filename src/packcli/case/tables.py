@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..errors import InputError
+from ..errors import InputError, excerpt
+from ..fileio import TABLE_CAP, read_text
 from ..observables import OBSERVABLES
 from .validate import check_text
 
@@ -35,12 +36,11 @@ OUTCOMES = {"repose_deg": ("no_flow",)}
 def _open_rows(path: Path, *, required, optional=(), file_label=None):
     """Yield (line_number, dict) for each data row; check the header first."""
     label = file_label or str(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("file not found", file=label) from None
-    except (UnicodeDecodeError, OSError) as exc:
-        raise InputError(f"cannot be read as UTF-8 text ({exc.__class__.__name__})", file=label) from None
+
+    def fail(message):
+        return InputError(message, file=label)
+
+    text = read_text(path, TABLE_CAP, error=fail)
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise InputError("is empty (no header row)", file=label)
@@ -52,11 +52,11 @@ def _open_rows(path: Path, *, required, optional=(), file_label=None):
     header = [h.strip() for h in rows[0]]
     for col in required:
         if col not in header:
-            raise InputError(f"missing column {col!r} (header: {','.join(header)})", file=label)
+            raise InputError(f"missing column {col!r} (header: {excerpt(','.join(header))})", file=label)
     allowed = set(required) | set(optional)
     for col in header:
         if col not in allowed:
-            raise InputError(f"unknown column {col!r} (allowed: {', '.join(sorted(allowed))})", file=label)
+            raise InputError(f"unknown column {excerpt(col)} (allowed: {', '.join(sorted(allowed))})", file=label)
     if len(set(header)) != len(header):
         raise InputError("duplicate column names in header", file=label)
     out = []
@@ -75,9 +75,9 @@ def _number(cell: str, *, label, lineno, col, allow_empty=False):
     try:
         x = float(cell)
     except ValueError:
-        raise InputError(f"line {lineno}: column {col}: not a number ({cell!r})", file=label) from None
+        raise InputError(f"line {lineno}: column {col}: not a number ({excerpt(cell)})", file=label) from None
     if not math.isfinite(x):
-        raise InputError(f"line {lineno}: column {col}: must be finite ({cell!r})", file=label)
+        raise InputError(f"line {lineno}: column {col}: must be finite ({excerpt(cell)})", file=label)
     return x
 
 
@@ -96,11 +96,11 @@ def read_observations(path: Path, mixtures, *, file_label=None, require_uncertai
         mix = r["mixture"]
         if mix not in mixtures:
             check_text(mix, file=label, field=f"line {lineno}: column mixture")
-            raise InputError(f"line {lineno}: column mixture: {mix!r} is not a mixture of this case "
+            raise InputError(f"line {lineno}: column mixture: {excerpt(mix)} is not a mixture of this case "
                              f"(defined: {', '.join(mixtures)})", file=label)
         obs = r["observable"]
         if obs not in OBSERVABLES:
-            raise InputError(f"line {lineno}: column observable: unknown observable {obs!r} "
+            raise InputError(f"line {lineno}: column observable: unknown observable {excerpt(obs)} "
                              f"(known: {', '.join(OBSERVABLES)})", file=label)
         o = OBSERVABLES[obs]
         outcome = ""
@@ -137,7 +137,7 @@ def read_moments_table(path: Path, mixtures, *, file_label=None) -> pd.DataFrame
     recs = []
     for lineno, r in rows:
         if r["mixture"] not in mixtures:
-            raise InputError(f"line {lineno}: column mixture: {r['mixture']!r} is not a mixture of this case",
+            raise InputError(f"line {lineno}: column mixture: {excerpt(r['mixture'])} is not a mixture of this case",
                              file=label)
         rec = {"mixture": r["mixture"]}
         for c in cols[1:]:
@@ -152,7 +152,9 @@ def read_psd_table(path_str: str, basis: str, *, base_dir, file, field):
     """A tabulated PSD: columns size_um and cumulative (undersize fraction, 0-1 or percent)."""
     from ..particles.psd import Tabulated
 
-    path = (Path(base_dir) / path_str) if base_dir is not None else Path(path_str)
+    from .validate import case_path
+
+    path = case_path(Path(base_dir), path_str, file=file, field=field) if base_dir is not None else Path(path_str)
     rows = _open_rows(path, required=("size_um", "cumulative"), file_label=str(path))
     sizes = np.array([_number(r["size_um"], label=str(path), lineno=n, col="size_um") for n, r in rows])
     cum = np.array([_number(r["cumulative"], label=str(path), lineno=n, col="cumulative") for n, r in rows])

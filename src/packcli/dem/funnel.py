@@ -23,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.checks import REPOSE_RANGE, check_inside, check_population, check_value
 from ..analysis.repose import angle_of_repose
 from ..errors import CalculationFailed
-from ..io.liggghts_dump import read_dump
+from ..io.liggghts_dump import inserted_count
 
 DEFAULTS = {"orifice_diameters": 8.0, "plate_diameters": 24.0, "tip_height_diameters": 10.0,
             "funnel_height_diameters": 10.0}
@@ -117,14 +118,17 @@ def funnel_stl(setup) -> dict[str, bytes]:
 
 
 def read_repose(folder: Path, meta: dict) -> dict:
+    from .experiments import read_frames, rendered_radii
+
     g = meta["geometry"]
-    frame = read_dump(Path(folder) / "heap.dump")[-1]
+    where = str(Path(folder) / "heap.dump")
+    frame = read_frames(folder, meta, "heap.dump")[-1]
     x, y, z, r = frame.spheres()
-    inserted = int(meta.get("inserted") or 0)
-    try:
-        inserted = int((Path(folder) / "inserted.txt").read_text().split()[0])
-    except (OSError, ValueError, IndexError):
-        pass
+    inserted = inserted_count(folder)
+    # what spills off the plate leaves the box and is removed: at most the inserted count remain
+    check_population(frame.col("id"), r, radii=rendered_radii(meta), expected=inserted, exact=False, where=where)
+    check_inside(x, y, z, r, kind="box", half_width=g["box_xy_m"], floor=g["box_z_lo_m"], top=g["box_z_hi_m"],
+                 where=where)
     in_funnel = int(np.sum(z > g["tip_z_m"]))
     total = max(inserted, len(z))
     passed = 1.0 - in_funnel / total if total else 0.0
@@ -142,4 +146,5 @@ def read_repose(folder: Path, meta: dict) -> dict:
                      "cohesion cannot hold a heap)", result)
         err.failure = "no_heap"
         raise err
+    check_value("angle of repose", res["repose_deg"], *REPOSE_RANGE, where)
     return result

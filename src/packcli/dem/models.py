@@ -13,11 +13,11 @@ Sweeps of different models live in different folders (results/dem/<model>/...) a
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..case import validate as v
+from ..case.loader import parse_toml
 from ..errors import InputError
 from .settings import Contact, DemSettings
 
@@ -31,6 +31,13 @@ class ModelFile:
     file: Path | None = None
 
 
+def check_model_name(name: str, field: str = "--model") -> str:
+    if isinstance(name, str) and v.MODEL_RE.fullmatch(name.lower()) and not v.MODEL_RE.fullmatch(name):
+        raise InputError(f"{name!r}: model names are lower case (a case-insensitive file system would mix "
+                         f"{name} and {name.lower()})", field=field)
+    return v.check_text(name, file=None, field=field, pattern=v.MODEL_RE)
+
+
 def model_path(case, name: str) -> Path:
     return case.root / "models" / f"{name}.toml"
 
@@ -38,17 +45,14 @@ def model_path(case, name: str) -> Path:
 def load_model(case, name: str = "baseline") -> ModelFile:
     from ..effects import EFFECTS
 
-    v.check_text(name, file=None, field="--model", pattern=v.NAME_RE)
+    check_model_name(name)
     path = model_path(case, name)
     if not path.exists():
         if name == "baseline":
             return ModelFile("baseline", case.dem, {}, "the case's [dem] table")
         raise InputError(f"no model file (expected {path})", field="--model")
     f = str(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"is not valid TOML ({exc})", file=f) from None
+    raw = parse_toml(path)
     v.check_keys(raw, {"model", "contact", "effects"}, file=f, field="")
     meta = v.get_table(raw, "model", file=f, field="", default={})
     v.check_keys(meta, {"description"}, file=f, field="model")

@@ -18,6 +18,7 @@ import jinja2
 import markupsafe
 
 from .. import __version__
+from ..case.validate import slug
 from ..errors import PackcliError
 from ..fileio import dumps
 from .setup import INSERT_VOLUME_FRACTION, RunSetup
@@ -112,6 +113,16 @@ def contact_line(effects: list[str]) -> str:
     return " ".join(parts)
 
 
+def content_digest(files: dict[str, bytes], liggghts_version: str) -> str:
+    """sha256 of a run's input files (deck, meshes) and the LIGGGHTS version: names the run
+    folder, and lets ``packcli run`` tell an edited deck from the one rendered."""
+    h = hashlib.sha256()
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + files[name] + b"\0")
+    h.update(liggghts_version.encode())
+    return h.hexdigest()
+
+
 @dataclass
 class RenderedRun:
     """A run as plain data: file name -> content, plus the metadata and the hash of both."""
@@ -132,10 +143,6 @@ def _pair_matrix(n_types: int, wall_type: int):
                 vals.append(pw if (i == wall_type or j == wall_type) else pp)
         return vals
     return pair_matrix
-
-
-def slug(text: str) -> str:
-    return re.sub(r"[^a-z0-9._-]+", "-", text.lower()).strip("-") or "x"
 
 
 def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline") -> RenderedRun:
@@ -181,12 +188,8 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         "mean_particle_mass": setup.mean_particle_mass, "settle_ke_ratio": setup.settle_ke_ratio,
         "scaling": setup.scaling_lines(),
     }
-    h = hashlib.sha256()
-    for name in sorted(files):
-        h.update(name.encode() + b"\0" + files[name] + b"\0")
-    h.update(liggghts_version.encode())
-    digest = h.hexdigest()
+    digest = content_digest(files, liggghts_version)
     run_id = f"{setup.experiment}-{slug(setup.mixture)}-s{setup.seed}-{digest[:12]}"
-    meta["run_id"], meta["digest"] = run_id, digest
+    meta["run_id"], meta["digest"], meta["inputs"] = run_id, digest, sorted(files)
     files["meta.json"] = dumps(meta).encode()
     return RenderedRun(setup, files, meta, run_id, digest)

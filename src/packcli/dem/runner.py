@@ -26,13 +26,11 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..errors import PackcliError, ReadError, SetupError
-from ..fileio import dumps, write_text
+from ..errors import InputError, PackcliError, ReadError, SetupError
+from ..fileio import CONFIG_CAP, dumps, read_regular, write_text
+from .deck_check import check_deck
 from .profile import Profile
-
-STATUS_FILE = "status.json"
-PID_FILE = "liggghts.pid"
-RESULT_FILE = "result.json"
+from .run_folder import INPUT_CAP, PID_FILE, RESULT_FILE, STATUS_FILE
 # statuses that depend on the machine, not on the run: tried again next time
 RETRY = {"binary_missing", "timeout", "interrupted"}
 _CHUNK = re.compile(r"^PACKCLI chunk (\S+) (\d+) (\S+) (\d+)", re.M)
@@ -64,14 +62,19 @@ class RunStatus:
 
 
 def load_status(folder: Path) -> RunStatus | None:
+    """The recorded status of a run folder; None when there is none or it is garbled (the run is
+    then done again). A status.json that is not a regular file is refused."""
     p = Path(folder) / STATUS_FILE
-    if not p.exists():
+    if not (p.exists() or p.is_symlink()):
         return None
+    raw = read_regular(p, CONFIG_CAP)
     try:
-        d = json.loads(p.read_text())
-        return RunStatus(**d)
-    except (ValueError, TypeError):
+        st = RunStatus(**json.loads(raw))
+    except (ValueError, TypeError, RecursionError):
         return None
+    if st.status not in ("finished", "not_settled", "failed") or not isinstance(st.result, dict):
+        return None
+    return st
 
 
 def _tail(text: str, n: int = 25) -> list[str]:
@@ -150,8 +153,15 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
                   on_progress=None, cancel=None) -> RunStatus:
     """Run ``in.deck`` in ``folder`` (which already holds every input file) and classify."""
     folder = Path(folder)
+    if not (isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0):
+        raise InputError(f"must be a positive number of seconds (got {timeout_s!r})", field="--timeout")
     st = RunStatus(run_id, "failed", folder=str(folder))
     t0 = time.monotonic()
+    deck = folder / "in.deck"
+    try:
+        check_deck(read_regular(deck, INPUT_CAP).decode("ascii"), file=str(deck))
+    except UnicodeDecodeError:
+        raise InputError("holds bytes that are not ASCII (packcli's decks are ASCII)", file=str(deck)) from None
     try:
         argv = profile.argv()
     except SetupError as exc:
@@ -187,6 +197,9 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
         except BaseException:
             _kill_group(proc)  # Ctrl-C or a killed sweep: never leave LIGGGHTS running
             raise
+    if cancel is not None and cancel.is_set():
+        # LIGGGHTS ended as the sweep was stopped: record nothing after a Ctrl-C
+        raise Interrupted(f"{run_id}: interrupted")
     stdout = out_path.read_text(errors="replace")
     st.returncode = rc
     st.status, st.failure, st.message = classify(stdout, rc, explode_limit)
@@ -241,6 +254,8 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
         old.folder = str(final)
         return old
     profile = profile or Profile.from_env(rendered.setup.mpi)
+    if cancel is not None and cancel.is_set():
+        raise Interrupted(f"{rendered.run_id}: interrupted before it started")
     partial = base / f".{rendered.run_id}.partial"
     if partial.exists():
         _kill_orphan(partial)  # a sweep killed with SIGKILL leaves its LIGGGHTS running

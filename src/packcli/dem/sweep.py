@@ -28,7 +28,8 @@ from ..errors import InputError, PackcliError
 from ..fileio import dumps, write_text
 from .experiments import OBSERVABLES, read_results
 from .profile import Profile
-from .render import render, slug
+from ..case.validate import slug
+from .render import render
 from .runner import execute
 from .settings import RESOLUTIONS
 from .setup import build_setup
@@ -64,6 +65,9 @@ def default_mixtures(case, experiment: str) -> list[str]:
 def plan(case, experiments, mixtures=None, *, resolution="default", replicates=None, mpi=1, settings=None,
          model="baseline", version="unknown", seed_offset=0):
     """Render every run of the sweep (cheap, and it validates everything before anything runs)."""
+    for opt, names in (("--experiments", experiments), ("--mixtures", mixtures)):
+        if names is not None and (not names or len(set(names)) != len(names)):
+            raise InputError("must name each item once, and at least one", field=opt)
     for e in experiments:
         if e not in EXPERIMENTS:
             raise InputError(f"unknown experiment {e!r} (known: {', '.join(EXPERIMENTS)})", field="--experiments")
@@ -94,12 +98,27 @@ def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default"
                     settings=settings, model=model, version=version, seed_offset=seed_offset)
     folder = sweep_dir(case, model, resolution)
     runs_dir = folder / "runs"
-    runs_dir.mkdir(parents=True, exist_ok=True)
     if executor not in ("local", "dask"):
         raise InputError(f"must be local or dask (got {executor!r})", field="--executor")
+    make_folder(runs_dir)
     with sweep_lock(folder):
+        for name in TABLE_COLUMNS:  # the tables this sweep will update must be readable before it runs
+            if (folder / name).exists() or (folder / name).is_symlink():
+                read_table(folder / name)
         return _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model,
                            jobs, force, timeout_s, on_event, executor, scheduler)
+
+
+def make_folder(path: Path):
+    """mkdir -p, with a file in the way reported as one line."""
+    try:
+        Path(path).mkdir(parents=True, exist_ok=True)
+    except (FileExistsError, NotADirectoryError):
+        path = Path(path)
+        blocker = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), path)
+        raise InputError("is a file where packcli keeps a folder: move it away", file=str(blocker)) from None
+    except OSError as exc:
+        raise InputError(f"cannot be created ({exc.strerror})", file=str(path)) from None
 
 
 class SweepBusy(PackcliError):
@@ -112,7 +131,10 @@ def sweep_lock(folder: Path):
     are written by one process only). The lock is an flock, released by the kernel even when
     the holder is killed with SIGKILL."""
     path = Path(folder) / ".lock"
-    fh = open(path, "a+")
+    try:
+        fh = open(path, "a+")
+    except OSError as exc:
+        raise InputError(f"the sweep's lock file cannot be opened ({exc.strerror}): remove it", file=str(path)) from None
     try:
         fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
@@ -215,12 +237,40 @@ def _write_tables(case, rendered, statuses, folder, version, experiments, resolu
     return SweepResult(folder, runs, results, rendered)
 
 
+# the columns of a sweep folder's tables that packcli reads back
+TABLE_COLUMNS = {"runs.csv": ("experiment", "mixture"),
+                 "results.csv": ("mixture", "experiment", "observable", "value", "sem", "n", "n_failed")}
+TABLE_CAP = 256 << 20  # a runs table of 100,000 runs is about 30 MB
+
+
+def read_table(path: Path) -> pd.DataFrame:
+    """A sweep folder's runs.csv or results.csv. Mixture labels stay strings ("08" is not 8);
+    a table that is not one of packcli's (garbled, truncated, a directory) is one InputError."""
+    import io
+
+    from ..fileio import read_regular
+
+    path = Path(path)
+    raw = read_regular(path, TABLE_CAP)
+    try:
+        df = pd.read_csv(io.BytesIO(raw), dtype={"mixture": str, "run_id": str, "experiment": str,
+                                                 "observable": str, "status": str, "failure": str})
+    except (ValueError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputError(f"is not a packcli {path.name} ({str(exc).splitlines()[0][:80]}): move it away and "
+                         "sweep again to rebuild it", file=str(path)) from None
+    missing = [c for c in TABLE_COLUMNS.get(path.name, ()) if c not in df.columns]
+    if missing:
+        raise InputError(f"is not a packcli {path.name} (no column {missing[0]!r}): move it away and sweep again "
+                         "to rebuild it", file=str(path))
+    return df
+
+
 def merge_runs(path: Path, table: pd.DataFrame) -> pd.DataFrame:
     """A sweep of some mixtures updates the folder's tables: its (experiment, mixture) rows
     replace the old ones, the rest are kept (a later sweep of one mixture does not erase the others)."""
     if not path.exists():
         return table
-    prev = pd.read_csv(path, dtype={"mixture": str})
+    prev = read_table(path)
     done = set(zip(table.experiment, table.mixture.astype(str)))
     keep = [(e, m) not in done for e, m in zip(prev.experiment, prev.mixture.astype(str))]
     return pd.concat([prev[keep], table], ignore_index=True) if any(keep) else table

@@ -11,6 +11,7 @@ from __future__ import annotations
 import gzip
 import io
 import re
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import ReadError
+from ..fileio import read_regular
 
 _ITEM = re.compile(rb"^ITEM: (TIMESTEP|NUMBER OF ATOMS|BOX BOUNDS|ATOMS)(.*)$", re.M)
 
@@ -43,23 +45,45 @@ class Frame:
         return tuple(self.col(c) for c in ("x", "y", "z", "radius"))
 
 
-def _read_bytes(path: Path) -> bytes:
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError:
-        raise ReadError(f"{path}: dump file missing") from None
+DEFAULT_CAP = 4 << 30  # bytes of dump text; a run passes the cap its particle count implies
+
+
+def _read_bytes(path: Path, cap: int) -> bytes:
+    def error(message):
+        return ReadError(f"{path}: dump file missing" if message == "file not found" else f"{path}: {message}")
+
+    raw = read_regular(path, cap, error=error)
     if raw[:2] == b"\x1f\x8b":
-        try:
-            raw = gzip.decompress(raw)
-        except (OSError, EOFError) as exc:
-            raise ReadError(f"{path}: truncated or corrupt gzip ({exc})") from None
+        raw = _inflate(raw, cap, path)
     return raw
 
 
-def read_dump(path: str | Path, required=("id", "type", "x", "y", "z", "radius")) -> list[Frame]:
-    """All frames of a dump file."""
+def _inflate(raw: bytes, cap: int, path) -> bytes:
+    """gunzip (every member), never more than ``cap`` bytes: a gzip bomb is one line, not a
+    MemoryError."""
+    out, data = [], raw
+    size = 0
+    while data:
+        d = zlib.decompressobj(16 + zlib.MAX_WBITS)
+        try:
+            chunk = d.decompress(data, cap + 1 - size)
+        except zlib.error as exc:
+            raise ReadError(f"{path}: truncated or corrupt gzip ({exc})") from None
+        size += len(chunk)
+        if size > cap or d.unconsumed_tail:
+            raise ReadError(f"{path}: inflates past {cap >> 20} MiB, more than this run's particles can fill")
+        if not d.eof:
+            raise ReadError(f"{path}: truncated or corrupt gzip (ends inside a member)")
+        out.append(chunk)
+        data = d.unused_data
+    return b"".join(out)
+
+
+def read_dump(path: str | Path, required=("id", "type", "x", "y", "z", "radius"), *, cap: int = DEFAULT_CAP) \
+        -> list[Frame]:
+    """All frames of a dump file (regular file, at most ``cap`` bytes of text)."""
     path = Path(path)
-    raw = _read_bytes(path)
+    raw = _read_bytes(path, cap)
     if not raw.strip():
         raise ReadError(f"{path}: dump file is empty")
     items = list(_ITEM.finditer(raw))
@@ -110,9 +134,28 @@ def _parse_block(block: bytes, natoms: int, ncols: int, path, timestep) -> np.nd
     return data
 
 
-def read_last_frame(path: str | Path, **kw) -> Frame:
-    frames = read_dump(path, **kw)
-    return frames[-1]
+def inserted_count(folder: str | Path) -> int:
+    """How many particles a packcli deck inserted: its inserted.txt, else the 'PACKCLI inserted N'
+    line it printed (stdout.txt, else log.liggghts)."""
+    folder = Path(folder)
+
+    def error(message):
+        return ReadError(f"{folder}: {message}")
+
+    p = folder / "inserted.txt"
+    if p.exists():
+        try:
+            return int(read_regular(p, 1024, error=error).split()[0])
+        except (ValueError, IndexError):
+            raise ReadError(f"{p}: not a particle count") from None
+    for name in ("stdout.txt", "log.liggghts"):
+        p = folder / name
+        if p.exists():
+            m = re.search(rb"^PACKCLI inserted (\d+)", read_regular(p, 4 << 20, error=error, head=True), re.M)
+            if m:
+                return int(m.group(1))
+    raise ReadError(f"{folder}: no 'PACKCLI inserted' line in stdout.txt or log.liggghts: the particle count "
+                    "cannot be checked")
 
 
 def write_dump(path: str | Path, frames) -> None:

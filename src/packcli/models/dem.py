@@ -8,8 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import pandas as pd
-
 from ..errors import InputError
 from .base import predictions
 
@@ -29,13 +27,15 @@ class DemModel:
         return "dem" + (":" + ",".join(parts) if parts else "")
 
     def predict(self, case):
-        from ..dem.sweep import sweep_dir
+        from ..dem.models import check_model_name
+        from ..dem.sweep import read_table, sweep_dir
 
+        check_model_name(self.model)
         path = sweep_dir(case, self.model, self.resolution) / "results.csv"
         if not path.exists():
             raise InputError(f"no DEM results at {path}: run `packcli sweep {case.root} --resolution "
                              f"{self.resolution}` first", field="--model")
-        df = pd.read_csv(path)
+        df = read_table(path)
         want = {"bulk_pf": "bulk_core_pf" if self.pf == "core" else "bulk_pf",
                 "tap_pf": "tap_core_pf" if self.pf == "core" else "tap_pf", "repose_deg": "repose_deg"}
         recs = []
@@ -49,7 +49,7 @@ class DemModel:
         # outcomes that are not numbers: every repose run of a mixture arched over the orifice
         runs_path = path.parent / "runs.csv"
         if runs_path.exists():
-            runs = pd.read_csv(runs_path)
+            runs = read_table(runs_path)
             rep = runs[runs.experiment == "repose"]
             for mix, g in rep.groupby("mixture"):
                 if len(g) and (g.failure.astype(object).fillna("") == "no_flow").all():
