@@ -13,6 +13,7 @@ import sqlite3
 from pathlib import Path
 
 from . import __version__
+from .errors import InputError
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS entries (
@@ -41,11 +42,30 @@ def ledger_path(case) -> Path:
 
 
 def _connect(path: Path) -> sqlite3.Connection:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    con = sqlite3.connect(path, timeout=30)
-    con.execute("PRAGMA journal_mode=WAL")
-    con.executescript(SCHEMA)
-    return con
+    """The ledger, created if absent; anything that is not a packcli ledger (a directory, a
+    garbled file, another database) is one InputError naming it."""
+    con = None
+    try:
+        if path.is_dir():
+            raise sqlite3.OperationalError("a directory")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        con = sqlite3.connect(path, timeout=30)
+        con.execute("PRAGMA journal_mode=WAL")
+        con.executescript(SCHEMA)
+        have = {r[1] for r in con.execute("PRAGMA table_info(metrics)")}
+        if not {"entry", "model", "observable", "subset", "rmse"} <= have:
+            raise sqlite3.DatabaseError("its metrics table is not packcli's")
+        return con
+    except (sqlite3.Error, OSError) as exc:
+        if con is not None:
+            con.close()
+        raise InputError(f"is not a packcli error ledger ({str(exc)[:80]}): move it away to start a new one",
+                         file=str(path)) from None
+
+
+def check(case):
+    """Before a command writes anything: the ledger it will append to is one (or can be made)."""
+    _connect(ledger_path(case)).close()
 
 
 def measurements_digest(case) -> str:
@@ -86,12 +106,19 @@ def read(case):
         return pd.DataFrame(columns=cols)
     con = _connect(path)
     try:
+        return _read_sql(con, pd, path)
+    finally:
+        con.close()
+
+
+def _read_sql(con, pd, path):
+    try:
         return pd.read_sql_query(
             "SELECT m.entry, e.created, m.model, m.details, m.observable, m.subset, m.n, m.rmse, m.mae, m.bias, "
             "m.max_abs_residual, m.chi2_per_point, m.unit, e.command, e.packcli_version "
             "FROM metrics m JOIN entries e ON e.id = m.entry ORDER BY m.entry, m.rowid", con)
-    finally:
-        con.close()
+    except (sqlite3.Error, pd.errors.DatabaseError) as exc:
+        raise InputError(f"is not a packcli error ledger ({str(exc)[:80]})", file=str(path)) from None
 
 
 def history_figure(df, case_id: str):

@@ -7,8 +7,8 @@ from pathlib import Path
 
 from . import __version__
 from .case.validate import slug
-from .fileio import dumps, write_text
-from .plots import comparison_figure, save
+from .fileio import dumps
+from .plots import comparison_figure, png_bytes
 
 
 def default_compare_dir(case, model_names) -> Path:
@@ -26,15 +26,15 @@ def metrics_document(c, case) -> dict:
     }
 
 
-def write_comparison(c, case, out_dir: Path, *, plot: bool = True) -> dict[str, Path]:
+def comparison_files(c, case, out_dir: Path, *, plot: bool = True) -> dict[str, tuple[Path, bytes]]:
+    """What a comparison writes, as bytes: points.csv, metrics.json and one PNG per observable
+    (written together by the caller, all or none)."""
     out_dir = Path(out_dir)
-    written = {}
-    written["points"] = write_text(out_dir / "points.csv", c.points.to_csv(index=False, float_format="%.6g"))
-    written["metrics"] = write_text(out_dir / "metrics.json", dumps(metrics_document(c, case)))
+    files = {"points": (out_dir / "points.csv", c.points.to_csv(index=False, float_format="%.6g").encode()),
+             "metrics": (out_dir / "metrics.json", dumps(metrics_document(c, case)).encode())}
     if plot:
         first = case.components[0]
         for obs in c.points.observable.unique():
-            fig = comparison_figure(c.points, obs, xlabel=f"{first} mass fraction",
-                                    title=f"{case.id}: {obs}")
-            written[f"figure_{obs}"] = save(fig, out_dir / f"{slug(obs)}.png")
-    return written
+            fig = comparison_figure(c.points, obs, xlabel=f"{first} mass fraction", title=f"{case.id}: {obs}")
+            files[f"figure_{obs}"] = (out_dir / f"{slug(obs)}.png", png_bytes(fig))
+    return files

@@ -51,6 +51,16 @@ def comparison_figure(points, observable: str, *, xlabel: str, title: str = ""):
     return fig
 
 
+def png_bytes(fig) -> bytes:
+    """The figure as PNG bytes (closed after): for outputs written all or none."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=110, format="png")
+    plt.close(fig)
+    return buf.getvalue()
+
+
 def save(fig, path):
     from .fileio import atomic_path
 

@@ -80,11 +80,19 @@ def build_report(case, models=None) -> str:
         parts.append("<h2>Per-point table and metrics</h2><pre>" + html.escape(format_table(c)) + "</pre>")
     diag = sorted(case.results_dir().glob("diagnose-*/diagnosis.json"), key=lambda p: p.stat().st_mtime)
     if diag:
-        d = json.loads(diag[-1].read_text())
-        parts.append(f"<h2>Diagnosis of {html.escape(d['model'])}</h2><p>{html.escape(d['sentence'])}</p>")
+        from .fileio import CONFIG_CAP, TABLE_CAP, read_regular, read_text
+
+        try:
+            d = json.loads(read_text(diag[-1], TABLE_CAP))
+            model, sentence = str(d["model"]), str(d["sentence"])
+        except (ValueError, KeyError, TypeError, RecursionError):
+            raise InputError("is not a diagnosis packcli wrote: move it away or diagnose again",
+                             file=str(diag[-1])) from None
+        parts.append(f"<h2>Diagnosis of {html.escape(model)}</h2><p>{html.escape(sentence)}</p>")
         png = diag[-1].parent / "diagnosis.png"
         if png.exists():
-            parts.append('<img src="data:image/png;base64,' + base64.b64encode(png.read_bytes()).decode() + '">')
+            raw = read_regular(png, 16 * CONFIG_CAP)
+            parts.append('<img src="data:image/png;base64,' + base64.b64encode(raw).decode() + '">')
     if len(df):
         parts.append("<h2>Error ledger</h2>")
         parts.append(f'<img src="{_png(ledger.history_figure(df, case.id))}">')
@@ -99,5 +107,6 @@ def write_report(case, out: Path | None = None, models=None) -> Path:
     from .fileio import write_text
 
     out = Path(out) if out else case.results_dir() / "report.html"
+    case.refuse_overwriting_inputs([out])
     write_text(out, build_report(case, models))
     return out

@@ -10,23 +10,31 @@ from .compare import compare
 from .errors import InputError
 from .magnetic import claim_check, magnetic_table
 from .models.registry import parse_model
-from .outputs import default_compare_dir, write_comparison
+from .outputs import comparison_files, default_compare_dir
 
 
 def run_compare(case_path, model_specs, *, measurement_files=None, out_dir=None, plot=True, ledger=True):
+    """Compare, then write every output or none: the folder's files and the ledger entry are
+    checked first (no input file overwritten, no directory in a file's place, a ledger that is
+    one), and the files are renamed into place together."""
+    from . import ledger as _ledger
+    from .fileio import write_all
+
     if not model_specs:
         raise InputError("give at least one --model", field="--model")
     case = load_case(case_path, measurement_files)
     models = [parse_model(s) for s in model_specs]
     result = compare(case, models)
     out = Path(out_dir) if out_dir else default_compare_dir(case, result.models)
-    written = write_comparison(result, case, out, plot=plot)
+    files = comparison_files(result, case, out, plot=plot)
+    case.refuse_overwriting_inputs([p for p, _ in files.values()])
     if ledger:
-        from . import ledger as _ledger
-
+        _ledger.check(case)
+    write_all(dict(files.values()))
+    if ledger:
         _ledger.append(case, result, command="compare " + " ".join(f"--model {m}" for m in model_specs),
                        details=_model_details(case, models))
-    return case, result, written
+    return case, result, {k: p for k, (p, _) in files.items()}
 
 
 def _model_details(case, models) -> dict:
@@ -53,6 +61,7 @@ def run_history(case_path, *, out=None):
     fig_path = None
     if len(df):
         fig_path = Path(out) if out else case.results_dir() / "history.png"
+        case.refuse_overwriting_inputs([fig_path])
         save(_ledger.history_figure(df, case.id), fig_path)
     return case, df, fig_path
 
@@ -190,15 +199,15 @@ def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", re
 # ---------------------------------------------------------------- the validation loop
 def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
                  measurement_files=None, out_dir=None):
-    from .fileio import dumps, write_text
+    from .fileio import dumps, write_all
     from .loop.diagnose import diagnose, diagnosis_figure, to_document
-    from .plots import save
+    from .plots import png_bytes
 
     case = load_case(case_path, measurement_files)
-    d = diagnose(case, model, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates)
     out = Path(out_dir) if out_dir else case.results_dir() / f"diagnose-{model}-{resolution}"
-    write_text(out / "diagnosis.json", dumps(to_document(d)))
-    save(diagnosis_figure(d), out / "diagnosis.png")
+    case.refuse_overwriting_inputs([out / "diagnosis.json", out / "diagnosis.png"])
+    d = diagnose(case, model, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates)
+    write_all({out / "diagnosis.json": dumps(to_document(d)).encode(), out / "diagnosis.png": png_bytes(diagnosis_figure(d))})
     return case, d, out
 
 

@@ -9,7 +9,8 @@ happened (ASE's write_input / execute / read_results, pyiron's explicit status).
   cap: a result state, not a number); ``failed`` with a failure class — ``binary_missing``,
   ``crashed`` (non-zero exit, signal or an ``ERROR`` line), ``lost_atoms``, ``exploded`` (NaN
   or runaway kinetic energy), ``timeout`` (wall clock; the whole process group is killed),
-  ``truncated_dump`` (output unreadable), ``no_flow`` (a funnel that arched over).
+  ``truncated_dump`` (output unreadable), ``unphysical`` (a dump or a number from it that fails a
+  physical check: packcli.analysis.checks), ``no_flow`` (a funnel that arched over).
   Only ``finished`` runs give numbers.
 """
 
@@ -234,8 +235,8 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     try:
         st.result = read_results(Path(folder), meta)
         write_text(Path(folder) / RESULT_FILE, dumps(st.result))
-    except ReadError as exc:
-        st.status, st.failure, st.message = "failed", "truncated_dump", str(exc)
+    except ReadError as exc:  # unreadable (truncated_dump) or failing a physical check (unphysical)
+        st.status, st.failure, st.message = "failed", getattr(exc, "failure", "truncated_dump"), str(exc)
     except PackcliError as exc:  # a physical outcome reported by the analysis, e.g. no flow
         st.status, st.failure, st.message = "failed", getattr(exc, "failure", "analysis_failed"), str(exc)
         st.result = getattr(exc, "result", {}) or {}

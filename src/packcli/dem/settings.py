@@ -82,6 +82,10 @@ class DemSettings:
     container_diameters: float | None = None
     bed_height_diameters: float | None = None
     max_particles: int = 60000
+    # the worst case a run may cost (particles x the time caps of its stages): 1e12 is ~2.6 days on
+    # one core; the paper case's dearest run (fine, tap of 4:4) plans 2e11, and the settle gate
+    # usually ends a run far below its cap
+    max_particle_steps: float = 1e12
     repose: dict = field(default_factory=dict)
     classes_per_powder: int | None = None  # None = the resolution's (the psd_width effect sets it)
     container: str = "cylinder"  # "cylinder" (walls) or "periodic" (side-periodic box: a bed without side walls)
@@ -96,7 +100,7 @@ class DemSettings:
 
 
 TOP = {"contact", "size_scale", "psd_quantiles", "timestep_fraction", "hertz_fraction", "settle_ke_ratio",
-       "max_settle_time_s", "tap", "fill", "max_particles", "repose"}
+       "max_settle_time_s", "tap", "fill", "max_particles", "max_particle_steps", "repose"}
 
 REPOSE_KEYS = {"orifice_diameters": (3.0, 50.0), "plate_diameters": (8.0, 200.0),
                "tip_height_diameters": (2.0, 200.0), "funnel_height_diameters": (3.0, 200.0)}
@@ -122,11 +126,11 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
     s = DemSettings(contact=Contact(**kw))
     num = {
         "size_scale": (1e-3, 1e4), "timestep_fraction": (0.01, 0.5), "hertz_fraction": (0.01, 0.5),
-        "settle_ke_ratio": (1e-12, 1.0), "max_settle_time_s": (1e-4, 100.0),
+        "settle_ke_ratio": (1e-12, 1.0), "max_settle_time_s": (1e-4, 100.0), "max_particle_steps": (1e6, 1e15),
     }
     upd = {k: v.get_number(tab, k, file=f, field="dem", lo=lo, hi=hi) for k, (lo, hi) in num.items() if k in tab}
     if "max_particles" in tab:
-        upd["max_particles"] = int(v.get_number(tab, "max_particles", file=f, field="dem", lo=10, hi=5e6))
+        upd["max_particles"] = v.get_int(tab, "max_particles", file=f, field="dem", lo=10, hi=5e6)
     if "psd_quantiles" in tab:
         q = tab["psd_quantiles"]
         if not isinstance(q, list) or len(q) != 2:
@@ -140,7 +144,7 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
     if "tap_height_mm" in tap:
         upd["tap_height_mm"] = v.get_number(tap, "tap_height_mm", file=f, field="dem.tap", lo=0.01, hi=100.0)
     if "taps" in tap:
-        upd["taps"] = int(v.get_number(tap, "taps", file=f, field="dem.tap", lo=1, hi=10000))
+        upd["taps"] = v.get_int(tap, "taps", file=f, field="dem.tap", lo=1, hi=10000)
     fill = v.get_table(tab, "fill", file=f, field="dem", default={})
     v.check_keys(fill, {"container_diameters", "bed_height_diameters", "container"}, file=f, field="dem.fill")
     if "container" in fill:

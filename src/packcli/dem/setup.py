@@ -18,6 +18,8 @@ G = 9.81  # m/s2
 INSERT_VOLUME_FRACTION = 0.35
 # expected poured packing used only to size the insertion (the result is measured, not assumed)
 PF_GUESS = 0.6
+# LIGGGHTS 3.8 on one core here: ~4.5 M particle-steps/s (shared/liggghts-notes.md), for the cost message
+PARTICLE_STEPS_PER_S = 4.5e6
 
 
 @dataclass
@@ -220,6 +222,15 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     chunk_time = 0.5 * math.sqrt(d_max / G)
     chunk_steps = max(200, int(math.ceil(chunk_time / dt)))
     max_chunks = max(2, int(math.ceil(max(s.max_settle_time_s, 3 * fall_time) / (chunk_steps * dt))))
+    stages = 1 + (protocol["taps"] if experiment == "tap" else 0)
+    cost = n_est * stages * max_chunks * chunk_steps  # the time caps of every stage: the worst case
+    if cost > s.max_particle_steps:
+        days = cost / PARTICLE_STEPS_PER_S / 86400
+        raise InputError(f"{experiment} of {mixture} at resolution {resolution} could cost {cost:.2g} particle-steps "
+                         f"(~{n_est} particles x {stages * max_chunks * chunk_steps:.3g} steps, the time caps of its "
+                         f"{stages} stage(s); ~{days:.3g} days on one core), more than dem.max_particle_steps = "
+                         f"{s.max_particle_steps:.3g}: lower dem.max_settle_time_s, a stiffer time step (E) or the "
+                         "resolution, or raise the limit", file=str(case.file), field="dem.max_particle_steps")
     contact = asdict(s.contact)
     if s.contact.surface_energy > 0:
         from ..effects.adhesion_eepa import deck_values

@@ -16,6 +16,7 @@ class Parameter:
     hi: float
     probe: float  # strength used by diagnose to measure the effect's response
     description: str
+    integer: bool = False  # a count (size classes): 2.5 is refused, not truncated
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,8 @@ class Effect:
             if not p.lo <= v <= p.hi:
                 raise InputError(f"{v:g} {p.unit} is outside the physical range {p.lo:g}..{p.hi:g}", file=file,
                                  field=f"{where}.{p.name}")
+            if p.integer and v != int(v):
+                raise InputError(f"must be a whole number (got {v:g})", file=file, field=f"{where}.{p.name}")
             out[p.name] = float(v)
         return out
 

@@ -8,7 +8,7 @@ PSD_WIDTH = Effect(
     name="psd_width",
     description="powders resolved into size classes between D10 and D90 instead of one diameter",
     moves=("bulk_pf", "tap_pf"),
-    parameters=(Parameter("classes_per_powder", "1", 1, 4, 3, "size classes per powder"),),
+    parameters=(Parameter("classes_per_powder", "1", 1, 4, 3, "size classes per powder", integer=True),),
     fragment=None,
     contact_fields={},
     settings_fields={"classes_per_powder": "classes_per_powder"},

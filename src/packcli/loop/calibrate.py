@@ -71,6 +71,9 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
     if len(eff.parameters) != 1:
         raise InputError(f"{effect_name} has {len(eff.parameters)} parameters; calibrate fits one", field="--add")
     p = eff.parameters[0]
+    if p.integer:
+        raise InputError(f"{effect_name}'s {p.name} is a count, not a continuous parameter: compare models with "
+                         "each count instead", field="--add")
     base = load_model(case, model_name)
     if effect_name in base.effects:
         raise InputError(f"{base.name} already has {effect_name}", field="--add")
@@ -131,9 +134,9 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
         text.append(f"[effects.{en}]")
         text += [f"{k} = {v:.6g}" for k, v in values.items()]
     if base.file is not None:  # keep the base model's contact overrides
-        import tomllib
+        from ..case.loader import parse_toml
 
-        raw = tomllib.loads(base.file.read_text())
+        raw = parse_toml(base.file)
         if raw.get("contact"):
             text.append("[contact]")
             text += [f"{k} = {float(v):.6g}" for k, v in raw["contact"].items()]

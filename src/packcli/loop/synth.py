@@ -83,6 +83,7 @@ def run_synth(case_path, truth, out_path, *, noise_items=(), seed=1, observables
     from ..case.loader import load_case
 
     case = load_case(case_path)
+    case.refuse_overwriting_inputs([out_path])
     text, rows = synthesise(case, truth, noise=parse_noise(noise_items), seed=seed,
                             observables=tuple(observables or ("tap_pf", "bulk_pf", "repose_deg")), mixtures=mixtures,
                             resolution=resolution, jobs=jobs)

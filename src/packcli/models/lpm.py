@@ -70,7 +70,20 @@ class LPMModel:
     g: tuple = field(default=G_DEFAULT)
 
     OPTIONS = {"observable": ("tap_pf", "bulk_pf"), "pure": ("measured", "spheres"), "classes": "int:1:12",
-               "f": "triple", "g": "triple"}
+               "f": "triple:0:20", "g": "triple:0:20"}
+
+    def __post_init__(self):
+        # f and g are fractions (of the voids a fine class fills, of the bed a coarse body
+        # displaces): they must stay between 0 and 1 at every size ratio r
+        r = np.linspace(0.0, 1.0, 201)
+        for key, abc in (("f", self.f), ("g", self.g)):
+            vals = interaction(r, *abc)
+            if not np.all(np.isfinite(vals)) or vals.min() < 0 or vals.max() > 1 + 1e-9:
+                from ..errors import InputError
+
+                raise InputError(f"lpm: {key}={'/'.join(f'{x:g}' for x in abc)} makes the interaction function leave "
+                                 f"0..1 (it reaches {vals.max():.3g} at r = {r[int(np.argmax(vals))]:.2f})",
+                                 field="--model")
 
     @property
     def name(self) -> str:

@@ -48,15 +48,16 @@ def _convert(spec, name, key, value, kind):
             parts = tuple(float(x) for x in value.split("/"))
             if len(parts) != 3:
                 raise ValueError
-            return parts
-        x = int(value) if typ == "int" else float(value)
+        x = int(value) if typ == "int" else float(value) if typ != "triple" else None
     except ValueError:
         what = "three numbers a/b/c" if typ == "triple" else f"a{'n integer' if typ == 'int' else ' number'}"
         raise InputError(f"{name}: {key} must be {what} (got {value!r})", field=fld) from None
     lo, hi = float(rest[0]), float(rest[1])
-    if not lo <= x <= hi:
-        raise InputError(f"{name}: {key} must be between {lo:g} and {hi:g} (got {value})", field=fld)
-    return x
+    # a NaN fails every comparison, so "not lo <= x <= hi" refuses it too
+    for v in parts if typ == "triple" else (x,):
+        if not lo <= v <= hi:
+            raise InputError(f"{name}: {key} must be between {lo:g} and {hi:g} (got {value})", field=fld)
+    return parts if typ == "triple" else x
 
 
 def parse_model(spec: str):

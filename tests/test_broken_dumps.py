@@ -1,0 +1,140 @@
+"""No number from a broken dump or a failed run: real LIGGGHTS runs of the small case, their dumps
+then broken in the ways a disk, a hand or a bug breaks them. packcli analyse prints no number,
+says what is wrong in one line, and a run whose dump fails a check is a failure of its own class."""
+
+import gzip
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from packcli.cli import main
+from packcli.io.liggghts_dump import Frame, read_dump, write_dump
+
+pytestmark = pytest.mark.liggghts
+
+
+@pytest.fixture(scope="module")
+def finished(dem_runs):
+    """A finished fill run and a finished tap run (real LIGGGHTS, shared across the module)."""
+    from pathlib import Path
+
+    out = {}
+    for exp in ("fill", "tap"):
+        r, st = dem_runs(exp, "1:1")
+        assert st.ok, st.message
+        out[exp] = Path(st.folder)
+    return out
+
+
+def _copy(src, tmp_path):
+    dst = tmp_path / "run"
+    shutil.copytree(src, dst)
+    return dst
+
+
+def _edit_frames(path, edit):
+    frames = read_dump(path)
+    write_dump(path, [Frame(f.timestep, f.box, f.columns, edit(f.data.copy(), f.columns)) for f in frames])
+
+
+def _col(cols, name):
+    return cols.index(name)
+
+
+def _analyse_fails(runner, folder, expect, code=2):
+    res = runner.invoke(main, ["analyse", str(folder)])
+    lines = res.stderr.strip().splitlines()
+    assert res.exit_code == code, (res.stdout, res.stderr)
+    assert len(lines) == 1 and expect in lines[0], res.stderr
+    assert res.stdout == "" and "Traceback" not in res.stderr  # no number printed
+    return lines[0]
+
+
+def test_the_unbroken_runs_analyse(runner, finished):
+    for exp, folder in finished.items():
+        res = runner.invoke(main, ["analyse", str(folder), "--json"])
+        assert res.exit_code == 0, res.stderr
+        doc = json.loads(res.stdout)
+        assert 0.5 < doc["bulk_pf"] < 0.75
+
+
+@pytest.mark.parametrize("exp, dump, edit, expect", [
+    ("fill", "fill.dump", lambda d, c: np.where(np.arange(d.shape[1]) == _col(c, "radius"), -d, d),
+     "radius <= 0"),
+    ("fill", "fill.dump", lambda d, c: np.vstack([d, d]), "particle ids appear more than once"),
+    ("fill", "fill.dump", lambda d, c: np.vstack([d, np.where(np.arange(d.shape[1]) == _col(c, "id"), d + 10**6, d)]),
+     "particles, but"),
+    ("fill", "fill.dump", lambda d, c: d[:-3], "particles, but"),
+    ("fill", "fill.dump", lambda d, c: d[:0], "no particles in the dump"),
+    ("fill", "fill.dump", lambda d, c: _set(d, c, 0, "radius", 1.0), "radius the deck did not render"),
+    ("fill", "fill.dump", lambda d, c: _shift(d, c, "x", 0.05), "particles outside the container"),
+    ("fill", "fill.dump", lambda d, c: _shift(d, c, "z", -0.01), "particles outside the container"),
+    ("tap", "taps.dump", lambda d, c: _shift(d, c, "x", 0.05), "particles outside the container"),
+    ("tap", "taps.dump", lambda d, c: np.vstack([d, d]), "(tap 1)"),
+])
+def test_a_broken_dump_gives_no_number(runner, tmp_path, finished, exp, dump, edit, expect):
+    folder = _copy(finished[exp], tmp_path)
+    _edit_frames(folder / dump, edit)
+    _analyse_fails(runner, folder, expect)
+
+
+def _set(d, c, row, name, value):
+    d[row, _col(c, name)] = value
+    return d
+
+
+def _shift(d, c, name, by):
+    d[:, _col(c, name)] += by
+    return d
+
+
+def test_a_zero_width_container_gives_no_inf(runner, tmp_path, finished):
+    folder = _copy(finished["fill"], tmp_path)
+    meta = json.loads((folder / "meta.json").read_text())
+    meta["geometry"]["container_radius_m"] = 0.0
+    (folder / "meta.json").write_text(json.dumps(meta))
+    _analyse_fails(runner, folder, "geometry.container_radius_m: 0 is outside")
+
+
+@pytest.mark.parametrize("status, failure", [("failed", "exploded"), ("not_settled", None)])
+def test_a_run_that_did_not_finish_gives_no_number(runner, tmp_path, finished, status, failure):
+    folder = _copy(finished["tap"], tmp_path)
+    st = json.loads((folder / "status.json").read_text())
+    st.update(status=status, failure=failure, message="kinetic energy nan")
+    (folder / "status.json").write_text(json.dumps(st))
+    line = _analyse_fails(runner, folder, f"the run ended as {status}", code=1)
+    assert (failure or "") in line
+
+
+def test_a_directory_or_a_fifo_in_place_of_a_dump(runner, tmp_path, finished):
+    import os
+
+    folder = _copy(finished["fill"], tmp_path)
+    (folder / "fill.dump").unlink()
+    (folder / "fill.dump").mkdir()
+    _analyse_fails(runner, folder, "fill.dump: is a directory, not a regular file")
+    (folder / "fill.dump").rmdir()
+    os.mkfifo(folder / "fill.dump")
+    _analyse_fails(runner, folder, "fill.dump: is a FIFO, not a regular file")
+
+
+def test_a_gzip_bomb_is_one_line_not_a_memory_error(runner, tmp_path, finished):
+    folder = _copy(finished["fill"], tmp_path)
+    # 64 MB of blanks, about 60 kB compressed: far more than a bed of a few hundred particles writes
+    (folder / "fill.dump").write_bytes(gzip.compress(b" " * (64 << 20), compresslevel=1))
+    _analyse_fails(runner, folder, "inflates past")
+
+
+def test_a_dump_that_fails_a_check_is_an_unphysical_run(tmp_path, finished):
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import RunStatus, collect
+
+    folder = _copy(finished["fill"], tmp_path)
+    meta = json.loads((folder / "meta.json").read_text())
+    _edit_frames(folder / "fill.dump", lambda d, c: np.vstack([d, d]))
+    (folder / "result.json").unlink()
+    st = collect(RunStatus("x", "finished"), folder, meta, read_results)
+    assert st.status == "failed" and st.failure == "unphysical" and "more than once" in st.message
+    assert st.result == {} and not (folder / "result.json").exists()
