@@ -75,3 +75,44 @@ def test_dump_reader_on_arbitrary_bytes(tmp_path_factory, raw):
         read_dump(p)
     except ReadError:
         pass
+
+
+SIZES = (DATA / "mini_case" / "case.toml").read_text().replace(
+    'kind = "table"\nbasis = "volume"\nfile = "coarse_psd.csv"', 'kind = "monodisperse"\ndiameter_um = {coarse}').replace(
+    "median_um = 10.0", "median_um = {fine}").replace("sigma = 0.3", "sigma = {sigma}") + \
+    "\n[dem]\nsize_scale = {scale}\n"
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(fine=st.floats(-3.0, 5.0), coarse=st.floats(-3.0, 5.0), sigma=st.sampled_from([1e-9, 1e-3, 0.3, 1.5, 3.0]),
+       scale=st.sampled_from([1e-3, 1.0, 10.0, 1e4]), experiment=st.sampled_from(["fill", "tap", "repose"]))
+def test_tiny_sizes_and_huge_size_ratios_render_compare_or_say_why(tmp_path_factory, fine, coarse, sigma, scale,
+                                                                   experiment):
+    """Diameters from 1 nm to 100 mm, size ratios up to 1e8, widths from none to the limit: every
+    model and every deck either gives finite numbers or a clean error."""
+    from packcli.compare import compare
+    from packcli.dem.render import render
+    from packcli.dem.setup import build_setup
+    from packcli.models.registry import parse_model
+
+    d = tmp_path_factory.mktemp("s")
+    shutil.copy(DATA / "mini_case" / "measurements.csv", d / "measurements.csv")
+    (d / "case.toml").write_text(SIZES.format(fine=repr(10**fine), coarse=repr(10**coarse), sigma=sigma, scale=scale))
+    try:
+        case = load_case(d)
+    except InputError:
+        return
+    for spec in ("lpm:observable=bulk_pf", "cpm:observable=bulk_pf", "lpm:classes=6,pure=spheres,observable=bulk_pf",
+                 "cpm:classes=8,observable=bulk_pf"):
+        try:
+            c = compare(case, [parse_model(spec)])
+        except InputError:
+            continue
+        pred = c.points.predicted.dropna()
+        assert ((pred > 0) & (pred < 1)).all(), spec
+    try:
+        setup = build_setup(case, "mix", experiment, resolution="quick")
+    except InputError:
+        return
+    assert math.isfinite(setup.dt) and setup.dt > 0 and setup.estimated_particles >= 1
+    render(setup, "3.8.0")

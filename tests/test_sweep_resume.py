@@ -18,9 +18,15 @@ ARGS = ["--experiments", "tap", "--mixtures", "1:0,0:1,1:1", "--resolution", "qu
         "--jobs", "1", "--quiet"]
 
 
+def _ignore_sigint():
+    # what a background job of a script (make test &, a CI step) inherits: Python then installs no
+    # KeyboardInterrupt of its own, and a sweep that relied on it ran on through Ctrl-C to the end
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _sweep(case, *extra):
     return subprocess.Popen([sys.executable, "-m", "packcli.cli", "sweep", str(case), *ARGS, *extra],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_ignore_sigint)
 
 
 def _runs_dir(case):
@@ -75,7 +81,9 @@ def test_killed_sweep_resumes_without_recomputing_finished_runs(case, sig):
     assert _wait_for(lambda: len(_finished(case)) >= 1 and _partials(case)), "sweep made no progress"
     done_before = set(_finished(case))
     p.send_signal(sig)
+    t0 = time.monotonic()
     p.wait(timeout=60)
+    assert time.monotonic() - t0 < 15  # at once: queued runs cancelled, the running one killed
     if sig != signal.SIGKILL:
         # the sweep stopped its LIGGGHTS runs on the way out
         assert _wait_for(lambda: not _liggghts_in(_runs_dir(case)), timeout=10)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+from ..case.validate import as_number
 from ..errors import InputError
 
 
@@ -51,9 +52,7 @@ class Effect:
             if p.name not in values:
                 raise InputError(f"missing ({p.description}, {p.unit}, {p.lo:g}..{p.hi:g})", file=file,
                                  field=f"{where}.{p.name}")
-            v = values[p.name]
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or v != v:
-                raise InputError(f"must be a number (got {v!r})", file=file, field=f"{where}.{p.name}")
+            v = as_number(values[p.name], file=file, field=f"{where}.{p.name}")
             if not p.lo <= v <= p.hi:
                 raise InputError(f"{v:g} {p.unit} is outside the physical range {p.lo:g}..{p.hi:g}", file=file,
                                  field=f"{where}.{p.name}")
