@@ -114,6 +114,11 @@ def test_magnetic_command(runner):
     (["compare", "/nonexistent/case", "--model", "desmond"], "case file not found"),
     (["magnetic", str(PAPER_CASE), "--reference", "9:9"], "--reference: '9:9' is not a mixture"),
     (["check", str(DATA / "bad_cases" / "ratios_all_zero.toml")], "mass ratios are all zero"),
+    (["compare", str(PAPER_CASE), "--model", "lpm:f=nan/nan/nan"], "f must be between 0 and 20 (got nan/nan/nan)"),
+    (["compare", str(PAPER_CASE), "--model", "lpm:g=1/-1e300/1"], "g must be between 0 and 20"),
+    (["compare", str(PAPER_CASE), "--model", "lpm:f=0.5/5/1"], "makes the interaction function leave 0..1"),
+    (["compare", str(PAPER_CASE), "--model", "cpm:K=nan"], "K must be between"),
+    (["compare", str(PAPER_CASE), "--model", "table:edem,wall_mm=inf"], "wall_mm must be between"),
 ])
 def test_error_paths_one_line_exit_2(runner, tmp_path, args, expect):
     if args[0] == "compare":
