@@ -143,7 +143,7 @@ def _ignore_sigint():
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_stopped_run_leaves_no_status_and_no_liggghts(runner, tmp_path, liggghts, sig):
-    folder = _render(runner, tmp_path / "r", "tap", "1:1")
+    folder = _render(runner, tmp_path / "r", "tap", "1:0")
     assert runner.invoke(main, ["run", str(folder), "--quiet"]).exit_code == 0  # a finished run to force over
     p = subprocess.Popen([sys.executable, "-m", "packcli.cli", "run", str(folder), "--force", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_ignore_sigint)

@@ -24,11 +24,11 @@ from pathlib import Path
 import pandas as pd
 
 from .. import __version__
+from ..case.validate import slug
 from ..errors import InputError, PackcliError
 from ..fileio import dumps, write_text
 from .experiments import OBSERVABLES, read_results
 from .profile import Profile
-from ..case.validate import slug
 from .render import render
 from .runner import execute
 from .settings import RESOLUTIONS
