@@ -79,3 +79,26 @@ def dem_runs(tmp_path_factory, liggghts, dem_case):
 
     get.base = base
     return get
+
+
+def one_line_error(exit_code, stderr, code=2):
+    """A command failed as packcli fails: exit ``code``, one line ``error: ...``, no traceback."""
+    lines = stderr.strip().splitlines()
+    assert exit_code == code, (exit_code, stderr)
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in stderr, stderr
+    return lines[0]
+
+
+def liggghts_pids_in(folder):
+    """Processes whose working directory lies in ``folder`` (a run's LIGGGHTS and its children)."""
+    import os
+
+    pids = []
+    for pid in os.listdir("/proc"):
+        if pid.isdigit():
+            try:
+                if str(folder) in os.readlink(f"/proc/{pid}/cwd"):
+                    pids.append(int(pid))
+            except OSError:
+                pass
+    return pids

@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from conftest import DATA, DEM_CASE, PAPER_CASE
+from conftest import DATA, DEM_CASE, PAPER_CASE, one_line_error
 
 
 def packcli(*args, timeout=60):
@@ -20,10 +20,7 @@ def packcli(*args, timeout=60):
 
 
 def one_line(res, code=2):
-    lines = res.stderr.strip().splitlines()
-    assert res.returncode == code, (res.returncode, res.stdout, res.stderr)
-    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in res.stderr, res.stderr
-    return lines[0]
+    return one_line_error(res.returncode, res.stderr, code)
 
 
 @pytest.fixture

@@ -2,7 +2,6 @@
 to end in a traceback; model and mixture names that shared folders; a sweep folder in a bad
 state. Each is one line, exit status 2, nothing written."""
 
-import json
 import shutil
 
 import pandas as pd
@@ -10,14 +9,11 @@ import pytest
 
 from packcli.cli import main
 
-from conftest import DEM_CASE, PAPER_CASE
+from conftest import DEM_CASE, PAPER_CASE, one_line_error
 
 
 def _one_line(res, code=2):
-    lines = res.stderr.strip().splitlines()
-    assert res.exit_code == code, (res.exit_code, res.stdout, res.stderr)
-    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in res.stderr, res.stderr
-    return lines[0]
+    return one_line_error(res.exit_code, res.stderr, code)
 
 
 @pytest.fixture

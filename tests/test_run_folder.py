@@ -3,7 +3,6 @@ recorded at render time and against the command allow-list, validates meta.json,
 cleanly, and leaves no status and no LIGGGHTS behind when it is stopped."""
 
 import json
-import os
 import shutil
 import signal
 import subprocess
@@ -15,7 +14,7 @@ import pytest
 
 from packcli.cli import main
 
-from conftest import DEM_CASE
+from conftest import DEM_CASE, liggghts_pids_in, one_line_error
 
 
 def _render(runner, out, experiment="fill", mixture="1:0"):
@@ -26,11 +25,7 @@ def _render(runner, out, experiment="fill", mixture="1:0"):
 
 
 def _one_line_error(res, code=2):
-    lines = res.stderr.strip().splitlines()
-    assert res.exit_code == code, (res.exit_code, res.stdout, res.stderr)
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
-    assert "Traceback" not in res.stderr
-    return lines[0]
+    return one_line_error(res.exit_code, res.stderr, code)
 
 
 def _nothing_ran(folder: Path):
@@ -125,18 +120,6 @@ def test_a_failed_forced_rerun_keeps_no_old_result(runner, tmp_path, liggghts):
     assert "ended as failed (timeout" in line
 
 
-def _liggghts_in(folder: Path):
-    pids = []
-    for pid in os.listdir("/proc"):
-        if pid.isdigit():
-            try:
-                if str(folder) in os.readlink(f"/proc/{pid}/cwd"):
-                    pids.append(int(pid))
-            except OSError:
-                pass
-    return pids
-
-
 def _ignore_sigint():
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # what a background job of a script inherits
 
@@ -148,17 +131,17 @@ def test_a_stopped_run_leaves_no_status_and_no_liggghts(runner, tmp_path, ligggh
     p = subprocess.Popen([sys.executable, "-m", "packcli.cli", "run", str(folder), "--force", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_ignore_sigint)
     t0 = time.monotonic()
-    while not _liggghts_in(folder) and time.monotonic() - t0 < 60:
+    while not liggghts_pids_in(folder) and time.monotonic() - t0 < 60:
         time.sleep(0.05)
-    assert _liggghts_in(folder), "LIGGGHTS never started"
+    assert liggghts_pids_in(folder), "LIGGGHTS never started"
     assert not (folder / "status.json").exists()  # cleared before the run, so a stopped run is not "finished"
     p.send_signal(sig)
     p.wait(timeout=30)
     assert p.returncode != 0 and "Traceback" not in p.stderr.read()
     t1 = time.monotonic()
-    while _liggghts_in(folder) and time.monotonic() - t1 < 10:
+    while liggghts_pids_in(folder) and time.monotonic() - t1 < 10:
         time.sleep(0.05)
-    assert not _liggghts_in(folder)
+    assert not liggghts_pids_in(folder)
     assert not (folder / "status.json").exists() and not (folder / "result.json").exists()
     # the next run is a real one, not the old numbers as cached
     res = runner.invoke(main, ["run", str(folder), "--quiet", "--json"])

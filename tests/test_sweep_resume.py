@@ -2,7 +2,6 @@
 what is recomputed; two sweeps on one case at once."""
 
 import json
-import os
 import shutil
 import signal
 import subprocess
@@ -11,6 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from conftest import liggghts_pids_in
 
 pytestmark = pytest.mark.liggghts
 
@@ -53,18 +54,6 @@ def _partials(case):
     return [p for p in d.iterdir() if p.name.endswith(".partial")] if d.exists() else []
 
 
-def _liggghts_in(folder: Path):
-    pids = []
-    for pid in os.listdir("/proc"):
-        if pid.isdigit():
-            try:
-                if str(folder) in os.readlink(f"/proc/{pid}/cwd"):
-                    pids.append(int(pid))
-            except OSError:
-                pass
-    return pids
-
-
 @pytest.fixture
 def case(tmp_path, liggghts):
     from conftest import DEM_CASE
@@ -86,7 +75,7 @@ def test_killed_sweep_resumes_without_recomputing_finished_runs(case, sig):
     assert time.monotonic() - t0 < 15  # at once: queued runs cancelled, the running one killed
     if sig != signal.SIGKILL:
         # the sweep stopped its LIGGGHTS runs on the way out
-        assert _wait_for(lambda: not _liggghts_in(_runs_dir(case)), timeout=10)
+        assert _wait_for(lambda: not liggghts_pids_in(_runs_dir(case)), timeout=10)
         assert "Traceback" not in p.stderr.read()
     # a half-written run is never taken as finished
     for part in _partials(case):
@@ -99,7 +88,7 @@ def test_killed_sweep_resumes_without_recomputing_finished_runs(case, sig):
     assert cached == done_before  # every finished run reused, nothing else
     assert len(manifest["runs"]) == 6 and all(r["status"] == "finished" for r in manifest["runs"])
     assert not _partials(case)
-    assert not _liggghts_in(_runs_dir(case))  # an orphan of the SIGKILLed sweep was killed too
+    assert not liggghts_pids_in(_runs_dir(case))  # an orphan of the SIGKILLed sweep was killed too
 
 
 def test_second_sweep_on_the_same_case_refuses(case):
