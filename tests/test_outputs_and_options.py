@@ -51,6 +51,7 @@ def test_a_comparison_folder_is_written_all_or_none(runner, paper, tmp_path):
     line = _one_line(runner.invoke(main, ["compare", str(paper), "--model", "table:edem", "-o", str(out)]))
     assert "metrics.json: is a directory" in line
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json"]  # no points.csv, no figure, no temporaries
+    assert not (paper / "results").exists()  # and no ledger entry, no ledger made
 
 
 @pytest.mark.parametrize("ledger", ["garbage", "directory"])

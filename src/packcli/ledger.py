@@ -64,8 +64,26 @@ def _connect(path: Path) -> sqlite3.Connection:
 
 
 def check(case):
-    """Before a command writes anything: the ledger it will append to is one (or can be made)."""
-    _connect(ledger_path(case)).close()
+    """Before a command writes anything: the ledger it will append to is one. Reads only (an
+    absent ledger is made by the append itself), so a command that then fails leaves nothing."""
+    path = ledger_path(case)
+    if not (path.exists() or path.is_symlink()):
+        return
+    try:
+        if path.is_dir():
+            raise sqlite3.OperationalError("a directory")
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=30)
+        try:
+            tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            have = {r[1] for r in con.execute("PRAGMA table_info(metrics)")}
+        finally:
+            con.close()
+    except (sqlite3.Error, OSError) as exc:
+        raise InputError(f"is not a packcli error ledger ({str(exc)[:80]}): move it away to start a new one",
+                         file=str(path)) from None
+    if tables and not {"entry", "model", "observable", "subset", "rmse"} <= have:
+        raise InputError("is not a packcli error ledger (its metrics table is not packcli's): move it away to "
+                         "start a new one", file=str(path))
 
 
 def measurements_digest(case) -> str:
