@@ -64,12 +64,17 @@ def dem_runs(tmp_path_factory, liggghts, dem_case):
     version = Profile.from_env().version()
     cache = {}
 
-    def get(experiment, mixture, *, contact=None, seed=1, **settings):
-        key = (experiment, mixture, seed, tuple(sorted((contact or {}).items())), tuple(sorted(settings.items())))
+    def get(experiment, mixture, *, effects=None, seed=1, **settings):
+        """A run of the test case with ``effects`` ({name: values}) added and ``settings`` replaced."""
+        from packcli.effects import EFFECTS
+
+        effects = effects or {}
+        key = (experiment, mixture, seed, tuple((n, tuple(sorted(v.items()))) for n, v in sorted(effects.items())),
+               tuple(sorted(settings.items())))
         if key not in cache:
             s = dem_case.dem
-            if contact:
-                s = dataclasses.replace(s, contact=dataclasses.replace(s.contact, **contact))
+            for name, values in effects.items():
+                s = EFFECTS[name].apply(s, EFFECTS[name].validate(values))
             if settings:
                 s = dataclasses.replace(s, **settings)
             setup = build_setup(dem_case, mixture, experiment, resolution="quick", seed=seed, settings=s)

@@ -37,7 +37,7 @@ def test_bimodal_mix_packs_denser_than_monosized(dem_runs):
 
 def test_cohesive_powder_packs_looser(dem_runs):
     _, plain = dem_runs("fill", "0:1")
-    _, sticky = dem_runs("fill", "0:1", contact={"cohesion_energy_density": 1e5}, max_settle_time_s=1.0)
+    _, sticky = dem_runs("fill", "0:1", effects={"cohesion": {"cohesion_energy_density": 1e5}}, max_settle_time_s=1.0)
     assert plain.ok and sticky.ok, (plain.message, sticky.message)
     assert sticky.result["bulk_pf"] < plain.result["bulk_pf"] - 0.01
     # and the cohesion is in the deck's model line only when switched on
@@ -48,8 +48,8 @@ def test_cohesive_powder_packs_looser(dem_runs):
 
 
 def test_repose_angle_rises_with_rolling_friction(dem_runs):
-    _, low = dem_runs("repose", "0:1", contact={"rolling_friction": 0.3, "wall_rolling_friction": 0.3})
-    _, high = dem_runs("repose", "0:1", contact={"rolling_friction": 0.6, "wall_rolling_friction": 0.6})
+    _, low = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.3}})
+    _, high = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.6}})
     assert low.ok and high.ok, (low.failure, low.message, high.failure, high.message)
     assert 10 < low.result["repose_deg"] < high.result["repose_deg"] < 60
     assert high.result["passed_fraction"] > 0.9
@@ -58,7 +58,7 @@ def test_repose_angle_rises_with_rolling_friction(dem_runs):
 def test_spheres_without_rolling_resistance_hold_no_heap(dem_runs):
     # measured: the few spheres left keep rolling about the plate (not settled) or none stay (no heap);
     # either way the run gives no angle
-    _, st = dem_runs("repose", "0:1", contact={"rolling_friction": 0.0, "wall_rolling_friction": 0.0})
+    _, st = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.0}})
     assert (st.status, st.failure) in (("not_settled", None), ("failed", "no_heap"))
     assert not st.ok and "repose_deg" not in st.result
 
@@ -202,8 +202,12 @@ def test_cohesive_powder_arches_over_a_narrow_orifice(tmp_path, dem_case, ligggh
     from packcli.dem.runner import execute
     from packcli.dem.setup import build_setup
 
-    c = dataclasses.replace(dem_case.dem.contact, cohesion_energy_density=3e5, wall_cohesion_energy_density=3e5)
-    s = dataclasses.replace(dem_case.dem, contact=c, repose={**dem_case.dem.repose, "orifice_diameters": 4.0})
+    from packcli.effects import EFFECTS
+
+    s = dem_case.dem
+    for name in ("cohesion", "wall_adhesion"):
+        s = EFFECTS[name].apply(s, {"cohesion_energy_density": 3e5})
+    s = dataclasses.replace(s, repose={**dem_case.dem.repose, "orifice_diameters": 4.0})
     r = render(build_setup(dem_case, "0:1", "repose", resolution="quick", settings=s), Profile.from_env().version())
     st = execute(r, tmp_path, read_results=read_results, timeout_s=600)
     assert st.failure == "no_flow", (st.status, st.failure, st.message)

@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from packcli.dem.render import DeckRenderError, _finalize, contact_line, render
+from packcli.dem.render import DeckRenderError, _finalize, render
 from packcli.dem.setup import build_setup, hertz_time, rayleigh_time
 from packcli.errors import InputError
 
@@ -55,9 +55,22 @@ def test_geometry_in_units_of_largest_particle(dem_case):
 
 
 def test_contact_line_lists_only_what_is_on():
-    assert contact_line([]) == "model hertz tangential history"
-    assert contact_line(["cohesion", "rolling_resistance"]) == \
-        "model hertz tangential history cohesion sjkr rolling_friction cdt"
+    from packcli.dem.contact import contact_line, contact_model
+    from packcli.dem.settings import DemSettings
+    from packcli.effects import EFFECTS
+
+    def line(s):
+        return contact_line(contact_model(s.effects_on()))
+
+    s = DemSettings()
+    assert line(s) == "model hertz tangential history"
+    assert line(EFFECTS["cohesion"].apply(s, {"cohesion_energy_density": 0.0})) == "model hertz tangential history"
+    s = EFFECTS["cohesion"].apply(s, {"cohesion_energy_density": 1e4})
+    s = EFFECTS["rolling_resistance"].apply(s, {"coefficient": 0.2})
+    assert line(s) == "model hertz tangential history cohesion sjkr rolling_friction cdt"
+    # EEPA switches the normal model and asks rolling resistance for epsd2 (edinburgh + cdt never settles)
+    s = EFFECTS["adhesion_eepa"].apply(s, {"surface_energy": 1e-3})
+    assert line(s) == "model edinburgh tangential history cohesion sjkr rolling_friction epsd2"
 
 
 def test_render_is_deterministic_and_hashed(dem_case):

@@ -7,7 +7,7 @@ import pytest
 
 from packcli.case.loader import load_case
 from packcli.dem.profile import Profile
-from packcli.dem.render import contact_line, render
+from packcli.dem.render import render
 from packcli.dem.setup import build_setup
 from packcli.effects import EFFECTS
 from packcli.effects.adhesion_eepa import (deck_surface_energy, deck_values, plastic_restitution,
@@ -44,21 +44,22 @@ def eepa_case():
     return load_case(DEM_CASE)
 
 
-def _settings(case, **contact):
-    import dataclasses
-
-    return dataclasses.replace(case.dem, contact=dataclasses.replace(case.dem.contact, **contact))
+def _settings(case, **effects):
+    s = case.dem
+    for name, values in effects.items():
+        s = EFFECTS[name].apply(s, EFFECTS[name].validate(values))
+    return s
 
 
 def test_deck_switches_the_normal_model_and_only_with_the_effect(eepa_case):
     plain = render(build_setup(eepa_case, "0:1", "fill", resolution="quick"), "3.8.0").files["in.deck"].decode()
-    s = _settings(eepa_case, surface_energy=2e-3, rolling_friction=0.2, wall_rolling_friction=0.2)
+    s = _settings(eepa_case, adhesion_eepa={"surface_energy": 2e-3}, rolling_resistance={"coefficient": 0.2})
     setup = build_setup(eepa_case, "0:1", "fill", resolution="quick", settings=s)
     deck = render(setup, "3.8.0").files["in.deck"].decode()
     assert "edinburgh" not in plain and "surfaceEnergy" not in plain
     assert "pair_style gran model edinburgh tangential history rolling_friction epsd2" in deck
     assert "wall/gran model edinburgh tangential history rolling_friction epsd2" in deck
-    vals = deck_values(setup.contact, s.size_scale)
+    vals = deck_values(s.contact.restitution, 2e-3, s.size_scale)
     gam = re.search(r"surfaceEnergy peratomtypepair (\d+) (.*)", deck)
     n = int(gam.group(1))
     assert [float(x) for x in gam.group(2).split()] == pytest.approx([2e-3 * s.size_scale**2] * n * n)
@@ -69,7 +70,10 @@ def test_deck_switches_the_normal_model_and_only_with_the_effect(eepa_case):
     assert float(rest.group(1)) == vals["viscous_restitution"]
     assert plastic_restitution(vals["plasticity_ratio"]) * vals["viscous_restitution"] == pytest.approx(
         eepa_case.dem.contact.restitution)
-    assert contact_line(["adhesion_eepa"]) == "model edinburgh tangential history"
+    alone = build_setup(eepa_case, "0:1", "fill", resolution="quick",
+                        settings=_settings(eepa_case, adhesion_eepa={"surface_energy": 2e-3},
+                                           rolling_resistance={"coefficient": 0.0}))
+    assert alone.contact_line == "model edinburgh tangential history"
 
 
 def test_model_file_with_eepa(tmp_path, eepa_case):
@@ -82,7 +86,7 @@ def test_model_file_with_eepa(tmp_path, eepa_case):
     (d / "models").mkdir()
     (d / "models" / "eepa.toml").write_text("[effects.adhesion_eepa]\nsurface_energy = 5e-3\n")
     m = load_model(load_case(d), "eepa")
-    assert m.settings.contact.surface_energy == 5e-3
+    assert m.settings.effects["adhesion_eepa"] == {"surface_energy": 5e-3}
     assert EFFECTS["adhesion_eepa"].parameter("surface_energy").unit == "J/m2"
 
 
@@ -137,14 +141,14 @@ def test_liggghts_edinburgh_rebound_is_the_plastic_restitution(tmp_path, liggght
 
 @pytest.mark.liggghts
 def test_adhesive_powder_packs_looser_and_arches_the_funnel(dem_runs):
-    _, none = dem_runs("fill", "0:1", contact={"surface_energy": 1e-9})
-    _, sticky = dem_runs("fill", "0:1", contact={"surface_energy": 2e-2}, max_settle_time_s=1.0)
+    _, none = dem_runs("fill", "0:1", effects={"adhesion_eepa": {"surface_energy": 1e-9}})
+    _, sticky = dem_runs("fill", "0:1", effects={"adhesion_eepa": {"surface_energy": 2e-2}}, max_settle_time_s=1.0)
     assert none.ok and sticky.ok, (none.message, sticky.message)
     # measured: 0.47 -> 0.43 on this 136-sphere bed (replicate sd 0.01)
     assert sticky.result["bulk_pf"] < none.result["bulk_pf"] - 0.02
     # without adhesion the funnel discharges and leaves a heap; with it the powder arches over the
     # orifice (measured here: flows up to 3e-3 J/m2, arches from 5e-3) - never a number
-    _, flows = dem_runs("repose", "1:0", contact={"surface_energy": 1e-9})
-    _, arch = dem_runs("repose", "1:0", contact={"surface_energy": 1e-2})
+    _, flows = dem_runs("repose", "1:0", effects={"adhesion_eepa": {"surface_energy": 1e-9}})
+    _, arch = dem_runs("repose", "1:0", effects={"adhesion_eepa": {"surface_energy": 1e-2}})
     assert flows.ok and flows.result["passed_fraction"] > 0.9, (flows.failure, flows.message)
     assert not arch.ok and arch.failure == "no_flow" and "repose_deg" not in (arch.result or {})

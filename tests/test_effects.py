@@ -41,7 +41,9 @@ def test_model_file_switches_effects_on(case_dir):
         "[effects.psd_width]\nclasses_per_powder = 2\n[contact]\nfriction = 0.4\n")
     case = load_case(case_dir)
     m = load_model(case, "sticky")
-    assert m.settings.contact.cohesion_energy_density == 2e4 and m.settings.contact.friction == 0.4
+    assert m.settings.effects["cohesion"] == {"cohesion_energy_density": 2e4} and m.settings.contact.friction == 0.4
+    assert m.settings.classes_per_powder == 2 and m.effects == {"cohesion": {"cohesion_energy_density": 2e4},
+                                                                "psd_width": {"classes_per_powder": 2.0}}
     s = build_setup(case, "1:1", "fill", resolution="quick", settings=m.settings)
     assert len(s.classes) == 2  # two monodisperse powders stay one class each
     deck = render(s, "3.8.0").files["in.deck"].decode()
@@ -88,3 +90,72 @@ def test_triage_bond_number_from_the_stated_hamaker_constant(case_dir):
     # finer powder, more cohesive relative to its weight: the residual grows with the fines fraction,
     # and so does the Bond number -> positive correlation
     assert bond[0]["correlation_with_z"] > 0.9
+
+
+def test_no_module_outside_an_effect_names_one():
+    """Adding an effect = its module + its fragment + one registry line: no other source file or
+    template may name an effect (a string equal to its name, or a fragment reading fx.<name>)."""
+    import ast
+    import re
+
+    from conftest import ROOT
+
+    from packcli.dem.contact import TERMS
+
+    names = set(EFFECTS)
+    grammar = {keyword for _, keyword in TERMS}  # LIGGGHTS's own words ("cohesion" sjkr) in dem/contact.py
+    src = ROOT / "src" / "packcli"
+    offenders = []
+    for path in src.rglob("*.py"):
+        rel = path.relative_to(src).as_posix()
+        if rel.startswith("effects/"):
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and node.value in names:
+                if rel == "dem/contact.py" and node.value in grammar:
+                    continue
+                offenders.append(f"{rel}:{node.lineno}: {node.value!r}")
+            # the registry (packcli.effects) may be imported; an effect's own module may not
+            if isinstance(node, ast.ImportFrom) and node.module and "effects." in node.module:
+                offenders.append(f"{rel}:{node.lineno}: from {node.module} import ...")
+    own = {f"fragments/{e.fragment}.lmp.j2": {n for n, x in EFFECTS.items() if x.fragment == e.fragment}
+           for e in EFFECTS.values() if e.fragment}
+    for path in (ROOT / "templates").rglob("*.j2"):
+        rel = path.relative_to(ROOT / "templates").as_posix()
+        for name in re.findall(r"fx\.(\w+)", path.read_text()):
+            if name not in own.get(rel, set()):
+                offenders.append(f"templates/{rel}: fx.{name}")
+    assert offenders == []
+
+
+def test_an_effect_is_a_module_a_fragment_and_a_registry_line():
+    """What docs/effects.md promises: every effect's module is in effects/, its fragment (if any)
+    exists, and the registry lists it once."""
+    from conftest import ROOT
+
+    import packcli.effects as registry
+
+    for e in EFFECTS.values():
+        module = type(e).__module__
+        assert module.startswith("packcli.effects.") and module != "packcli.effects.base", e.name
+        if e.fragment:
+            assert (ROOT / "templates" / "fragments" / f"{e.fragment}.lmp.j2").exists(), e.name
+    assert registry.EFFECTS is EFFECTS and all(name == e.name for name, e in EFFECTS.items())
+
+
+def test_effects_that_need_different_models_of_one_term_cannot_be_combined():
+    from packcli.dem.contact import contact_line, contact_model
+    from packcli.effects import Effect, Parameter
+
+    class Needs(Effect):
+        def term_models(self, values):
+            return {"rolling": self.description}
+
+    p = (Parameter("x", "1", 0.0, 1.0, 0.5, "strength"),)
+    a, b = Needs("a", "epsd2", ("tap_pf",), p), Needs("b", "epsd3", ("tap_pf",), p)
+    rolling = EFFECTS["rolling_resistance"]
+    assert contact_line(contact_model([(rolling, {"coefficient": 0.2}), (a, {"x": 1.0})])).endswith("rolling_friction epsd2")
+    # without rolling resistance on, a model asked for it changes nothing
+    assert contact_line(contact_model([(a, {"x": 1.0})])) == "model hertz tangential history"
+    with pytest.raises(InputError, match="b needs rolling epsd3, a needs rolling epsd2: they cannot be combined"):
+        contact_model([(rolling, {"coefficient": 0.2}), (a, {"x": 1.0}), (b, {"x": 1.0})])

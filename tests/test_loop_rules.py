@@ -28,7 +28,7 @@ def test_calibration_value_without_a_number_cannot_win(case, monkeypatch):
     # the 0:1 angle rises with the cohesion towards the measured 27 deg, but from 2e5 J/m3 on the
     # funnel arches (no number): fewer chi^2 terms must not make that value the answer
     def fake_sweep(c, settings, name, plan, resolution, jobs, replicates):
-        k = settings.contact.cohesion_energy_density
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         pred = {}
         for exp, mixtures in plan.items():
             for m in mixtures:
@@ -52,7 +52,7 @@ def test_diagnose_weakens_a_probe_that_arches_the_funnel(case, monkeypatch):
 
     def fake_sweep(c, settings, name, plan, resolution, jobs, replicates):
         calls.append((name, {e: list(m) for e, m in plan.items()}))
-        k = settings.contact.cohesion_energy_density
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         pred = {}
         for exp, mixtures in plan.items():
             for m in mixtures:

@@ -12,14 +12,14 @@ Sweeps of different models live in different folders (results/dem/<model>/...) a
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..case import validate as v
 from ..case.loader import parse_toml
 from ..errors import InputError
-from .settings import Contact, DemSettings
+from .contact import contact_model
+from .settings import DemSettings, with_contact
 
 
 @dataclass
@@ -58,12 +58,8 @@ def load_model(case, name: str = "baseline") -> ModelFile:
     v.check_keys(meta, {"description"}, file=f, field="model")
     desc = v.get_str(meta, "description", file=f, field="model", default="")
     settings = case.dem
-    contact = v.get_table(raw, "contact", file=f, field="", default={})
-    v.check_keys(contact, set(Contact.RANGES), file=f, field="contact")
-    if contact:
-        upd = {k: v.get_number(contact, k, file=f, field="contact", lo=lo, hi=hi)
-               for k, (lo, hi) in Contact.RANGES.items() if k in contact}
-        settings = dataclasses.replace(settings, contact=dataclasses.replace(settings.contact, **upd))
+    settings = with_contact(settings, v.get_table(raw, "contact", file=f, field="", default={}), file=f,
+                            field="contact")
     effects = {}
     for ename, values, fld in v.named_tables(v.get_table(raw, "effects", file=f, field="", default={}), "effects",
                                              file=f):
@@ -72,4 +68,8 @@ def load_model(case, name: str = "baseline") -> ModelFile:
         eff = EFFECTS[ename]
         effects[ename] = eff.validate(values, file=f, field="effects")
         settings = eff.apply(settings, effects[ename])
+    try:  # effects that need different models of one term of the contact line cannot be combined
+        contact_model(settings.effects_on())
+    except InputError as exc:
+        raise InputError(exc.detail, file=f, field="effects") from None
     return ModelFile(name, settings, effects, desc, path)

@@ -86,33 +86,6 @@ def environment() -> jinja2.Environment:
     )
 
 
-def contact_effects(contact: dict) -> list[str]:
-    """The contact-model effects that are switched on (only those appear in the model line)."""
-    on = []
-    if contact.get("surface_energy", 0.0) > 0:
-        on.append("adhesion_eepa")
-    if contact["cohesion_energy_density"] > 0 or contact["wall_cohesion_energy_density"] > 0:
-        on.append("cohesion")
-    if contact["rolling_friction"] > 0 or contact["wall_rolling_friction"] > 0:
-        on.append("rolling_resistance")
-    return on
-
-
-def contact_line(effects: list[str]) -> str:
-    """``model hertz tangential history [cohesion sjkr] [rolling_friction cdt]``: all on the
-    compiled fast path of LIGGGHTS 3.8 (shared/liggghts-notes.md); epsd2 rolling and sjkr2 are
-    not, and cost 9-23 % more for the same physics. With EEPA adhesion the normal model is
-    ``edinburgh`` and rolling resistance ``epsd2`` (with ``cdt`` an EEPA bed never settles:
-    effects/adhesion_eepa.py)."""
-    eepa = "adhesion_eepa" in effects
-    parts = ["model edinburgh tangential history" if eepa else "model hertz tangential history"]
-    if "cohesion" in effects:
-        parts.append("cohesion sjkr")
-    if "rolling_resistance" in effects:
-        parts.append("rolling_friction epsd2" if eepa else "rolling_friction cdt")
-    return " ".join(parts)
-
-
 def content_digest(files: dict[str, bytes], liggghts_version: str) -> str:
     """sha256 of a run's input files (deck, meshes) and the LIGGGHTS version: names the run
     folder, and lets ``packcli run`` tell an edited deck from the one rendered."""
@@ -146,7 +119,6 @@ def _pair_matrix(n_types: int, wall_type: int):
 
 
 def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline") -> RenderedRun:
-    effects = contact_effects(setup.contact)
     ctx = setup.as_context()
     ctx.update(
         g=setup.geometry, p=setup.protocol, contact=setup.contact,
@@ -156,8 +128,6 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         check_fraction_h=min(0.5, 1.2 * setup.timestep["fraction_of_hertz"] + 0.01),
         lost="ignore" if setup.experiment == "repose" else "error",
         boundary="p p f" if setup.geometry.get("container") == "periodic" else "f f f",
-        contact_line=contact_line(effects),
-        effect_fragments=[f"fragments/{e}.lmp.j2" for e in effects],
         pair_matrix=_pair_matrix(setup.n_types, setup.wall_type),
         primes=[_prime(i) for i in range(len(setup.classes))],
         seed_dist=_prime(2 * setup.seed, start=50_000_000), seed_ins=_prime(2 * setup.seed + 1, start=50_000_000),
@@ -178,7 +148,7 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
     files["in.deck"] = deck.encode()
     meta = {
         "experiment": setup.experiment, "mixture": setup.mixture, "resolution": setup.resolution,
-        "seed": setup.seed, "model": model_name, "effects": effects, "contact_line": contact_line(effects),
+        "seed": setup.seed, "model": model_name, "effects": setup.effects, "contact_line": setup.contact_line,
         "liggghts_version": liggghts_version, "packcli_version": __version__,
         "classes": [dict(powder=c.powder, atom_type=c.atom_type, diameter_m=c.diameter_m,
                          mass_fraction=c.mass_fraction) for c in setup.classes],

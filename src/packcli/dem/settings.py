@@ -15,7 +15,8 @@ Defaults and where they come from:
   (an absolute floor in Region::volume_mc, "Unable to calculate region volume"), which a bed of
   real 19-75 um particles is; and settling takes ~sqrt(H/g)/dt ~ d^-1/2 steps, so larger
   particles settle in fewer steps. Without cohesion the packing of hard frictional spheres under
-  gravity is scale-free; cohesion is set through a Bond number so that it stays consistent.
+  gravity is scale-free; an adhesive effect must scale itself (EEPA keeps the Bond number of the
+  real powder; SJKR cohesion is given as the deck's energy density).
 * psd_quantiles = [0.1, 0.9]: each powder's PSD is truncated to its D10-D90 before it is split
   into size classes (stated with every run).
 """
@@ -47,25 +48,43 @@ RESOLUTIONS = {
 
 @dataclass(frozen=True)
 class Contact:
-    """Particle-particle and particle-wall contact physics (SI)."""
+    """The base contact physics every model has (SI): Hertz normal, history tangential. Walls have
+    the particles' values; everything else (cohesion, rolling resistance, wall friction, ...) is
+    an effect, which a case may give a base value through [dem.contact] (Effect.case_keys)."""
 
     youngs_modulus_pa: float = 5e6
     poisson_ratio: float = 0.3
     restitution: float = 0.5
     friction: float = 0.5
-    wall_friction: float = 0.5
-    rolling_friction: float = 0.0
-    wall_rolling_friction: float = 0.0
-    cohesion_energy_density: float = 0.0  # J/m3, SJKR
-    wall_cohesion_energy_density: float = 0.0
-    surface_energy: float = 0.0  # J/m2 of the real powder, EEPA adhesion (effects/adhesion_eepa.py)
 
-    RANGES = {
-        "youngs_modulus_pa": (1e4, 1e12), "poisson_ratio": (0.0, 0.49), "restitution": (0.05, 0.99),
-        "friction": (0.0, 2.0), "wall_friction": (0.0, 2.0), "rolling_friction": (0.0, 1.0),
-        "wall_rolling_friction": (0.0, 1.0), "cohesion_energy_density": (0.0, 1e9),
-        "wall_cohesion_energy_density": (0.0, 1e9), "surface_energy": (0.0, 10.0),
-    }
+    RANGES = {"youngs_modulus_pa": (1e4, 1e12), "poisson_ratio": (0.0, 0.49), "restitution": (0.05, 0.99),
+              "friction": (0.0, 2.0)}
+
+
+def contact_keys() -> dict:
+    """[dem.contact] key -> (effect, parameter) for every key an effect owns."""
+    from ..effects import EFFECTS
+
+    return {key: (eff, pname) for eff in EFFECTS.values() for key, pname in eff.case_keys.items()}
+
+
+def with_contact(settings: "DemSettings", table: dict, *, file, field: str) -> "DemSettings":
+    """``settings`` with a [dem.contact] (or a model's [contact]) table applied: base physics keys
+    replace the contact's, effect keys set that effect's values; unknown keys are errors."""
+    owned = contact_keys()
+    v.check_keys(table, set(Contact.RANGES) | set(owned), file=file, field=field)
+    base = {k: v.get_number(table, k, file=file, field=field, lo=lo, hi=hi)
+            for k, (lo, hi) in Contact.RANGES.items() if k in table}
+    settings = replace(settings, contact=replace(settings.contact, **base))
+    per_effect: dict = {}
+    for key, (eff, pname) in owned.items():
+        if key in table:
+            p = eff.parameter(pname)
+            per_effect.setdefault(eff.name, (eff, {}))[1][pname] = v.get_number(table, key, file=file, field=field,
+                                                                                lo=p.lo, hi=p.hi)
+    for eff, values in per_effect.values():
+        settings = eff.apply(settings, eff.validate(values, file=file, field=field))
+    return settings
 
 
 @dataclass(frozen=True)
@@ -82,6 +101,9 @@ class DemSettings:
     container_diameters: float | None = None
     bed_height_diameters: float | None = None
     max_particles: int = 60000
+    # effect name -> validated parameter values: the case's base values ([dem.contact]) and what a
+    # model file adds (later values replace earlier ones of the same effect)
+    effects: dict = field(default_factory=dict)
     # the worst case a run may cost (particles x the time caps of its stages): 1e12 is ~2.6 days on
     # one core; the paper case's dearest run (fine, tap of 4:4) plans 2e11, and the settle gate
     # usually ends a run far below its cap
@@ -89,6 +111,18 @@ class DemSettings:
     repose: dict = field(default_factory=dict)
     classes_per_powder: int | None = None  # None = the resolution's (the psd_width effect sets it)
     container: str = "cylinder"  # "cylinder" (walls) or "periodic" (side-periodic box: a bed without side walls)
+
+    def effect_values(self) -> dict:
+        """Every effect this model has, in registry order (the order decks render them in)."""
+        from ..effects import EFFECTS
+
+        return {name: self.effects[name] for name in EFFECTS if name in self.effects}
+
+    def effects_on(self) -> list:
+        """(effect, values) of every effect that changes a deck, in registry order."""
+        from ..effects import EFFECTS
+
+        return [(EFFECTS[n], vals) for n, vals in self.effect_values().items() if EFFECTS[n].is_on(vals)]
 
     def resolved(self, resolution: Resolution) -> "DemSettings":
         return replace(
@@ -112,18 +146,7 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
         raise InputError("must be a table", file=f, field="dem")
     v.check_keys(tab, TOP, file=f, field="dem")
     c = v.get_table(tab, "contact", file=f, field="dem", default={})
-    v.check_keys(c, set(Contact.RANGES), file=f, field="dem.contact")
-    kw = {}
-    for k, (lo, hi) in Contact.RANGES.items():
-        if k in c:
-            kw[k] = v.get_number(c, k, file=f, field="dem.contact", lo=lo, hi=hi)
-    # walls take the particles' friction and rolling resistance unless told otherwise (wall
-    # adhesion/cohesion is an effect of its own and stays 0)
-    if "friction" in kw and "wall_friction" not in kw:
-        kw["wall_friction"] = kw["friction"]
-    if "rolling_friction" in kw and "wall_rolling_friction" not in kw:
-        kw["wall_rolling_friction"] = kw["rolling_friction"]
-    s = DemSettings(contact=Contact(**kw))
+    s = with_contact(DemSettings(), c, file=f, field="dem.contact")
     num = {
         "size_scale": (1e-3, 1e4), "timestep_fraction": (0.01, 0.5), "hertz_fraction": (0.01, 0.5),
         "settle_ke_ratio": (1e-12, 1.0), "max_settle_time_s": (1e-4, 100.0), "max_particle_steps": (1e6, 1e15),

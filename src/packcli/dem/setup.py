@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field
 
 from ..errors import InputError
 from ..particles.psd import characteristic_diameter, size_classes
+from .contact import contact_line, contact_model, pair_properties
 from .settings import RESOLUTIONS, DemSettings
 
 G = 9.81  # m/s2
@@ -88,8 +89,8 @@ class RunSetup:
     wall_type: int
     classes: list
     density: float
-    contact: dict
-    effects: list
+    contact: dict  # the base contact physics (Contact as a dict)
+    effects: dict  # effect name -> parameter values, every effect that is on (registry order)
     dt: float
     timestep: dict
     d_min: float
@@ -103,6 +104,13 @@ class RunSetup:
     geometry: dict = field(default_factory=dict)
     protocol: dict = field(default_factory=dict)
     mpi: int = 1
+    # the contact model as the deck renders it (dem/contact.py): the line, its terms, the per-pair
+    # properties, what each effect's fragment reads (fx.<effect>) and the fragments to include
+    contact_line: str = ""
+    terms: dict = field(default_factory=dict)
+    pairs: dict = field(default_factory=dict)
+    fx: dict = field(default_factory=dict)
+    fragments: list = field(default_factory=list)
 
     def as_context(self) -> dict:
         return asdict(self)
@@ -150,21 +158,29 @@ def _timestep(classes, density, contact, settings, v_max):
     if dt > settings.hertz_fraction * t_h:
         dt = settings.hertz_fraction * t_h
         limited = "Hertz"
-    if contact.surface_energy > 0:
-        # EEPA's viscous damping is much stiffer than Hertz's (effects/adhesion_eepa.py)
-        from ..effects.adhesion_eepa import DAMPING_STEP_FRACTION, VISCOUS_RESTITUTION, damping_time
-
-        t_d = damping_time(r_min, density, E, nu, VISCOUS_RESTITUTION)
-        if dt > DAMPING_STEP_FRACTION * t_d:
-            dt = DAMPING_STEP_FRACTION * t_d
-            limited = "EEPA damping"
+    for eff, values in settings.effects_on():  # an effect may need a shorter step (EEPA's damping)
+        limit = eff.timestep_limit(values, radius=r_min, density=density, contact=contact)
+        if limit is not None and dt > limit[0]:
+            dt, limited = limit
     return dt, {"rayleigh_time": t_r, "hertz_time": t_h, "v_max": v_max, "fraction_of_rayleigh": dt / t_r,
                 "fraction_of_hertz": dt / t_h, "limited_by": limited,
                 "overlap_ratio": hertz_overlap_ratio(r_min, density, E, nu, v_max)}
 
 
+def _fragments(on) -> list[str]:
+    """The fragments of the effects that are on, each once, in the registry order of the first
+    effect that has it (two effects may share one: cohesion and wall adhesion)."""
+    from ..effects import EFFECTS
+
+    rank = {}
+    for i, eff in enumerate(EFFECTS.values()):
+        rank.setdefault(eff.fragment, i)
+    names = {eff.fragment for eff, _ in on if eff.fragment}
+    return [f"fragments/{name}.lmp.j2" for name in sorted(names, key=rank.__getitem__)]
+
+
 def build_setup(case, mixture: str, experiment: str, *, resolution: str = "default", seed: int = 1,
-                settings: DemSettings | None = None, effects=(), mpi: int = 1) -> RunSetup:
+                settings: DemSettings | None = None, mpi: int = 1) -> RunSetup:
     if mixture not in case.mixtures:
         raise InputError(f"{mixture!r} is not a mixture of the case ({', '.join(case.mixtures)})", field="--mixture")
     if resolution not in RESOLUTIONS:
@@ -231,11 +247,12 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
                          f"{stages} stage(s); ~{days:.3g} days on one core), more than dem.max_particle_steps = "
                          f"{s.max_particle_steps:.3g}: lower dem.max_settle_time_s, a stiffer time step (E) or the "
                          "resolution, or raise the limit", file=str(case.file), field="dem.max_particle_steps")
-    contact = asdict(s.contact)
-    if s.contact.surface_energy > 0:
-        from ..effects.adhesion_eepa import deck_values
-
-        contact["eepa"] = deck_values(contact, s.size_scale)
-    return RunSetup(experiment, mixture, resolution, int(seed), n_types, n_types, classes, density, contact,
-                    list(effects), dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
-                    s.settle_ke_ratio, geometry, protocol, int(mpi))
+    on = s.effects_on()
+    terms = contact_model(on)
+    model = dict(contact_line=contact_line(terms), terms=terms, pairs=pair_properties(s.contact, on),
+                 fx={eff.name: eff.deck_values(values, s) for eff, values in on},
+                 fragments=_fragments(on))
+    effects = {eff.name: dict(values) for eff, values in on}
+    return RunSetup(experiment, mixture, resolution, int(seed), n_types, n_types, classes, density, asdict(s.contact),
+                    effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
+                    s.settle_ke_ratio, geometry, protocol, int(mpi), **model)

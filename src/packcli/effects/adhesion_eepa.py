@@ -37,14 +37,33 @@ OVERLAP_EXPONENT = 1.5  # Hertzian loading branch (Thakur et al. 2014, n = 3/2)
 ADHESION_EXPONENT = 1.5  # adhesive branch exponent (Thakur et al. 2014 use 1.5)
 DAMPING_STEP_FRACTION = 0.2  # dt <= this x (m_eff / damping coefficient)
 
-ADHESION_EEPA = Effect(
+class AdhesionEEPA(Effect):
+    def contact_terms(self, values):
+        return {"normal": "edinburgh"}
+
+    def term_models(self, values):
+        return {"rolling": "epsd2"}  # edinburgh + cdt never settles (the module text)
+
+    def pair_values(self, values):
+        # the restitution comes from the plasticity (deck_values); the viscous part is near-elastic
+        return {"coefficientRestitution": (VISCOUS_RESTITUTION, VISCOUS_RESTITUTION)}
+
+    def deck_values(self, values, settings):
+        return deck_values(settings.contact.restitution, values["surface_energy"], settings.size_scale)
+
+    def timestep_limit(self, values, *, radius, density, contact):
+        t_d = damping_time(radius, density, contact.youngs_modulus_pa, contact.poisson_ratio, VISCOUS_RESTITUTION)
+        return DAMPING_STEP_FRACTION * t_d, "EEPA damping"
+
+
+ADHESION_EEPA = AdhesionEEPA(
     name="adhesion_eepa",
     description="elasto-plastic adhesion (Edinburgh EEPA, the paper's EDEM model): load-dependent pull-off",
     moves=("bulk_pf", "tap_pf", "repose_deg"),
     parameters=(Parameter("surface_energy", "J/m2", 0.0, 1.0, 1e-3,
                           "surface energy of the real powder (the deck scales it by size_scale^2)"),),
     fragment="adhesion_eepa",
-    contact_fields={"surface_energy": "surface_energy"},
+    case_keys={"surface_energy": "surface_energy"},
     # EEPA at zero adhesion is not the Hertz baseline (plastic contacts, epsd2 rolling; measured on
     # the test case: bulk PF 1-2 points lower, a 1:0 heap 11 deg instead of none)
     reference={"surface_energy": 1e-9},
@@ -91,11 +110,13 @@ def damping_time(radius: float, density: float, E: float, nu: float, viscous_res
     return m_eff / gamma
 
 
-def deck_values(contact: dict, size_scale: float) -> dict:
-    """What the fragment needs, from the validated contact table."""
-    lam = plasticity_ratio_for(contact["restitution"])
+def deck_values(restitution: float, surface_energy: float, size_scale: float) -> dict:
+    """What the fragment needs: the plasticity that gives the case's restitution, the deck's surface energy."""
+    lam = plasticity_ratio_for(restitution)
     return {
-        "surface_energy_deck": deck_surface_energy(contact["surface_energy"], size_scale),
+        "restitution": restitution,
+        "surface_energy": surface_energy,
+        "surface_energy_deck": deck_surface_energy(surface_energy, size_scale),
         "plasticity_ratio": lam,
         "unloading_stiffness": 1.0 / (1.0 - lam),
         "viscous_restitution": VISCOUS_RESTITUTION,

@@ -1,9 +1,19 @@
-"""What an effect declares, and how a set of effects changes the DEM settings."""
+"""What an effect is: the whole plug-in. An effect declares its parameters (unit, physical
+range, probe strength), the observables it moves, the [dem.contact] keys through which a case may
+give it a base value, and — by overriding the hooks below — what it puts into a deck: terms of
+the contact model line, per-pair property values, the values its template fragment
+(templates/fragments/<fragment>.lmp.j2) reads as ``fx.<name>``, the limit it puts on the time
+step, and DEM settings it changes. The core (dem/setup.py, dem/render.py, the templates) asks
+every effect that is on and names none.
+
+Adding an effect = its module here + its fragment (where it adds deck lines) + one line in
+``effects/__init__.py``; tests/test_effects.py counts that no other module names one.
+"""
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ..case.validate import as_number
 from ..errors import InputError
@@ -18,6 +28,15 @@ class Parameter:
     probe: float  # strength used by diagnose to measure the effect's response
     description: str
     integer: bool = False  # a count (size classes): 2.5 is refused, not truncated
+    off: float = 0.0  # the value at which the effect does nothing
+
+
+@dataclass(frozen=True)
+class Pair:
+    """A per-type-pair property of the contact model: its particle-particle and particle-wall values."""
+
+    pp: float
+    pw: float
 
 
 @dataclass(frozen=True)
@@ -26,14 +45,49 @@ class Effect:
     description: str  # what it means physically
     moves: tuple[str, ...]  # observables it should move
     parameters: tuple[Parameter, ...]
-    fragment: str | None  # template fragment it adds (templates/fragments/<fragment>.lmp.j2)
-    contact_fields: dict  # parameter name -> DemSettings.contact field(s) it sets
-    settings_fields: dict = dataclasses.field(default_factory=dict)  # parameter -> DemSettings field
+    fragment: str | None = None  # templates/fragments/<fragment>.lmp.j2, included once when the effect is on
+    # [dem.contact] (and a model file's [contact]) key -> parameter: a case's base value of the effect
+    case_keys: dict = field(default_factory=dict)
     # parameter values at which the effect is switched on with (almost) no strength, for an effect
     # whose switching-on changes more than its strength (EEPA: another normal and rolling model);
     # diagnose measures its response from there and reports the switch's own shift apart
     reference: dict | None = None
 
+    # ------------------------------------------------------------------ hooks (override)
+    def is_on(self, values: dict) -> bool:
+        """Whether these values change a deck (at its off value an effect adds nothing)."""
+        return any(values[p.name] != p.off for p in self.parameters)
+
+    def contact_terms(self, values: dict) -> dict:
+        """Terms of the contact model line this effect switches on (dem/contact.py TERMS):
+        ``{"normal": "edinburgh"}``, ``{"attraction": "sjkr"}``, ``{"rolling": "cdt"}``."""
+        return {}
+
+    def term_models(self, values: dict) -> dict:
+        """Models this effect needs for terms other effects switch on (EEPA: rolling as epsd2)."""
+        return {}
+
+    def pair_values(self, values: dict) -> dict:
+        """Per-pair properties it sets: name -> (particle-particle, particle-wall); None keeps a side."""
+        return {}
+
+    def deck_values(self, values: dict, settings) -> dict:
+        """What its fragment reads as ``fx.<name>``."""
+        return dict(values)
+
+    def timestep_limit(self, values: dict, *, radius: float, density: float, contact) -> tuple[float, str] | None:
+        """(largest stable time step, what limits it) for the smallest particle, or None."""
+        return None
+
+    def settings_update(self, values: dict) -> dict:
+        """DEM settings (DemSettings fields) it changes beyond the deck's contact physics."""
+        return {}
+
+    def can_weaken(self) -> bool:
+        """Whether diagnose may measure it at a fraction of its probe (a count of size classes cannot)."""
+        return not any(p.integer for p in self.parameters)
+
+    # ------------------------------------------------------------------ common
     def parameter(self, name: str) -> Parameter:
         for p in self.parameters:
             if p.name == name:
@@ -42,6 +96,8 @@ class Effect:
 
     def validate(self, values: dict, *, file=None, field: str = "") -> dict:
         where = f"{field}.{self.name}" if field else self.name
+        if not isinstance(values, dict):
+            raise InputError("must be a table of parameter values", file=file, field=where)
         known = {p.name for p in self.parameters}
         for k in values:
             if k not in known:
@@ -62,23 +118,12 @@ class Effect:
         return out
 
     def apply(self, settings, values: dict):
-        contact = settings.contact
-        upd = {}
-        for pname, fields in self.contact_fields.items():
-            for f in (fields if isinstance(fields, tuple) else (fields,)):
-                upd[f] = values[pname]
-        if upd:
-            settings = dataclasses.replace(settings, contact=dataclasses.replace(contact, **upd))
-        supd = {f: values[p] for p, f in self.settings_fields.items()}
-        return dataclasses.replace(settings, **supd) if supd else settings
+        """DEM settings with this effect added at its validated values."""
+        settings = dataclasses.replace(settings, effects={**settings.effects, self.name: dict(values)})
+        update = self.settings_update(values)
+        return dataclasses.replace(settings, **update) if update else settings
 
-
-def apply_effects(settings, effects: dict[str, dict]):
-    """DEM settings with every named effect switched on at its validated values."""
-    from . import EFFECTS
-
-    for name, values in effects.items():
-        if name not in EFFECTS:
-            raise InputError(f"unknown effect {name!r} (known: {', '.join(EFFECTS)})", field="effects")
-        settings = EFFECTS[name].apply(settings, EFFECTS[name].validate(values))
-    return settings
+    def current_value(self, settings, parameter: str) -> float:
+        """The value a model has of one of this effect's parameters (its off value if none)."""
+        values = settings.effect_values().get(self.name)
+        return float(values[parameter]) if values else self.parameter(parameter).off

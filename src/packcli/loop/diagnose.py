@@ -97,10 +97,6 @@ WEAKER_PROBES = 2  # how many times a probe that gives no number somewhere is we
 WEAKER_FACTOR = 0.3
 
 
-def _continuous(effect) -> bool:
-    return not effect.settings_fields  # psd_width's size classes cannot be weakened by a factor
-
-
 def _shown(obs, delta):
     from ..observables import display
 
@@ -111,16 +107,6 @@ def _shown(obs, delta):
 def probe_settings(base, effect):
     values = {p.name: p.probe for p in effect.parameters}
     return effect.apply(base.settings, effect.validate(values)), values
-
-
-def current_value(settings, effect, pname):
-    """The model's present value of an effect's parameter (what the probe is measured from)."""
-    f = effect.contact_fields.get(pname)
-    if f is not None:
-        f = f[0] if isinstance(f, tuple) else f
-        return float(getattr(settings.contact, f))
-    f = effect.settings_fields.get(pname)
-    return float(getattr(settings, f) or 1) if f else 0.0
 
 
 def triage(case, points: pd.DataFrame) -> list:
@@ -192,7 +178,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         pred, res = _sweep(case, settings, f"{base.name}+{n}", plan, resolution, jobs, replicates)
         runs_failed[n] = sum(not s.ok for s in res.runs)
         ref_pred = base_pred
-        now = nows[n] = eff.reference[pname] if eff.reference else current_value(base.settings, eff, pname)
+        now = nows[n] = eff.reference[pname] if eff.reference else eff.current_value(base.settings, pname)
         if eff.reference:
             # the response is the effect's strength alone: measured from the effect at no strength
             ref_settings = eff.apply(base.settings, eff.validate(eff.reference))
@@ -211,7 +197,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         strength = {k: probe[pname] for k in pred}
         missing = [k for k in measured if k in ref_pred and k not in pred]
         for attempt in range(1, WEAKER_PROBES + 1):
-            if not missing or not _continuous(eff):
+            if not missing or not eff.can_weaken():
                 break
             weaker = now + (probe[pname] - now) * WEAKER_FACTOR**attempt
             wset = eff.apply(base.settings, eff.validate({**probe, pname: weaker}))

@@ -1,0 +1,59 @@
+"""The contact model of a deck, assembled from the base physics and the effects that are on:
+the ``model ... tangential ... [cohesion ...] [rolling_friction ...]`` line (pair style and every
+wall) and the per-pair properties the contact fragment and the effects' fragments render.
+
+All the line's combinations packcli makes are on LIGGGHTS 3.8's compiled fast path but EEPA's
+(shared/liggghts-notes.md): hertz/history with sjkr and cdt; epsd2 rolling and sjkr2 are not,
+and cost 9-23 % more for the same physics.
+"""
+
+from __future__ import annotations
+
+from ..effects import Pair
+from ..errors import InputError
+
+# the terms of the line, in the order LIGGGHTS reads them, and the keyword of each (LIGGGHTS calls
+# an attractive normal force model its "cohesion" model)
+TERMS = (("normal", "model"), ("tangential", "tangential"), ("attraction", "cohesion"), ("rolling", "rolling_friction"))
+BASE_TERMS = {"normal": "hertz", "tangential": "history"}
+
+
+def contact_model(on) -> dict:
+    """term -> model for the effects that are on ((effect, values) pairs); two effects asking
+    different models of one term is an error of the model that combines them."""
+    terms, set_by, asked, asked_by = dict(BASE_TERMS), {}, {}, {}
+    for eff, values in on:
+        for term, model in eff.contact_terms(values).items():
+            if term in set_by and terms[term] != model:
+                raise InputError(f"{eff.name} needs {term} {model}, {set_by[term]} needs {term} {terms[term]}: they cannot "
+                                 "be combined in one model", field="effects")
+            terms[term], set_by[term] = model, eff.name
+        for term, model in eff.term_models(values).items():
+            if term in asked and asked[term] != model:
+                raise InputError(f"{eff.name} needs {term} {model}, {asked_by[term]} needs {term} {asked[term]}: they cannot "
+                                 "be combined in one model", field="effects")
+            asked[term], asked_by[term] = model, eff.name
+    for term, model in asked.items():
+        if term in terms:
+            terms[term] = model
+    return terms
+
+
+def contact_line(terms: dict) -> str:
+    return " ".join(f"{keyword} {terms[term]}" for term, keyword in TERMS if term in terms)
+
+
+def pair_properties(contact, on) -> dict:
+    """property name -> Pair(particle-particle, particle-wall): restitution and friction from the
+    base physics (walls as the particles), then every effect's values; a property an effect
+    brings starts at zero."""
+    pairs = {"coefficientRestitution": [contact.restitution, contact.restitution],
+             "coefficientFriction": [contact.friction, contact.friction]}
+    for eff, values in on:
+        for name, (pp, pw) in eff.pair_values(values).items():
+            cur = pairs.setdefault(name, [0.0, 0.0])
+            if pp is not None:
+                cur[0] = pp
+            if pw is not None:
+                cur[1] = pw
+    return {name: Pair(*v) for name, v in pairs.items()}
