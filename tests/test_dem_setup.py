@@ -56,7 +56,7 @@ def test_geometry_in_units_of_largest_particle(dem_case):
 
 def test_contact_line_lists_only_what_is_on():
     from packcli.dem.contact import contact_line, contact_model
-    from packcli.dem.settings import DemSettings
+    from packcli.case.dem_table import DemSettings
     from packcli.effects import EFFECTS
 
     def line(s):

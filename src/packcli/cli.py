@@ -150,13 +150,9 @@ def main():
 @handle_errors
 def check(case, as_json):
     """Validate a case (folder or case.toml) and summarise it."""
-    from .case.loader import load_case
+    from .workflows import run_check
 
-    c = load_case(case)
-    info = {"case": c.id, "title": c.title, "file": str(c.file), "powders": list(c.powders),
-            "mixtures": list(c.mixtures), "measurements": int(len(c.measurements)),
-            "observables": sorted(c.measurements.observable.unique().tolist()) if len(c.measurements) else [],
-            "tabulated_models": list(c.tables), "desmond_constant_sets": list(c.desmond_constants)}
+    c, info = run_check(case)
     if as_json:
         _dump(info)
         return
@@ -174,11 +170,9 @@ def check(case, as_json):
 def psd(case, as_json):
     """Particle size distributions: each powder's fit and each mixture's number-weighted radius
     moments (mean radius, polydispersity, skewness) beside the case's tabulated ones."""
-    from .case.loader import load_case
-    from .particles.report import mixture_rows, powder_rows
+    from .workflows import run_psd
 
-    c = load_case(case)
-    prow, mrow = powder_rows(c), mixture_rows(c)
+    _, prow, mrow = run_psd(case)
     if as_json:
         _dump({"powders": prow, "mixtures": mrow})
         return
@@ -209,8 +203,9 @@ def psd(case, as_json):
 @main.command("compare")
 @case_argument
 @click.option("--model", "models", multiple=True, required=True,
-              help="Model spec (repeatable): desmond, desmond:moments=table, desmond:constants=dw2014, "
-                   "table:NAME.")
+              help="Model spec (repeatable): desmond, lpm, cpm, dem (the case's sweep), table:NAME, each with "
+                   "its options (desmond:moments=table, cpm:K=9, dem:resolution=quick,model=NAME, any ...,wall_mm=D); "
+                   "see the README's model table.")
 @measurements_option
 @click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False),
               help="Output folder (default: CASE/results/compare-<models>).")
@@ -296,14 +291,12 @@ def history(case, out, as_json):
 def report(case, models, measurement_files, out):
     """One self-contained HTML page: measured vs every model, the residual map coloured by z, the
     latest diagnosis, the ledger's error plot."""
-    from .case.loader import load_case
-    from .report import write_report
+    from .workflows import run_report
 
-    c = load_case(case, list(measurement_files) or None)
-    click.echo(f"wrote {write_report(c, out, list(models) or None)}")
+    _, path = run_report(case, out=out, models=list(models) or None, measurement_files=list(measurement_files) or None)
+    click.echo(f"wrote {path}")
 
 
-EXPERIMENT = click.Choice(["fill", "tap", "repose"])
 RESOLUTION = click.Choice(["quick", "default", "fine"])
 
 
@@ -426,7 +419,7 @@ def _status_line(st) -> str:
 
 @main.command()
 @case_argument
-@click.option("--experiment", type=EXPERIMENT, required=True, help="fill, tap or repose.")
+@click.option("--experiment", required=True, help="An experiment of dem/experiments: fill, tap or repose.")
 @click.option("--mixture", required=True, help="A mixture label of the case, e.g. 5:3.")
 @click.option("-o", "--out", "out_dir", required=True, type=click.Path(file_okay=False), help="Run folder to create.")
 @click.option("--resolution", type=RESOLUTION, default="default", show_default=True)
@@ -458,14 +451,14 @@ def run(folder, timeout_s, mpi, force, allow_edited_deck, quiet, as_json):
     """Run a rendered folder with LIGGGHTS; writes status.json (and result.json). Exit 1 if it failed.
     Only a deck that matches its render-time digest and uses only packcli's own commands runs."""
     from .dem.run_folder import stage_names
-    from .workflows import run_folder_meta, run_run
+    from .workflows import run_folder_meta, run_rendered
 
     meta = run_folder_meta(folder)
     stages = stage_names(meta)
     # planned steps: the time cap of every stage (the settle gate usually stops far earlier)
     cap = len(stages) * meta["max_chunks"] * meta["chunk_steps"]
     prog = Progress(quiet, stages, cap)
-    st = run_run(folder, timeout_s=timeout_s, mpi=mpi, force=force, on_progress=prog.stage,
+    st = run_rendered(folder, timeout_s=timeout_s, mpi=mpi, force=force, on_progress=prog.stage,
                  allow_edited=allow_edited_deck)
     prog.close()
     if as_json:

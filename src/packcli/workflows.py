@@ -9,6 +9,7 @@ from .case.loader import load_case
 from .compare import compare
 from .errors import InputError
 from .magnetic import claim_check, magnetic_table
+from .models.desmond import mixture_moments_from_psd
 from .models.registry import parse_model
 from .outputs import comparison_files, default_compare_dir
 
@@ -50,6 +51,61 @@ def _model_details(case, models) -> dict:
             except InputError:
                 pass
     return out
+
+
+def run_check(case_path) -> tuple:
+    """A case validated, and the summary packcli check prints."""
+    c = load_case(case_path)
+    info = {"case": c.id, "title": c.title, "file": str(c.file), "powders": list(c.powders),
+            "mixtures": list(c.mixtures), "measurements": int(len(c.measurements)),
+            "observables": sorted(c.measurements.observable.unique().tolist()) if len(c.measurements) else [],
+            "tabulated_models": list(c.tables), "desmond_constant_sets": list(c.desmond_constants)}
+    return c, info
+
+
+def run_psd(case_path) -> tuple:
+    """Each powder's PSD (and its fit) and each mixture's number-weighted radius moments beside
+    the case's tabulated ones (the paper's Table 3)."""
+    case = load_case(case_path)
+    return case, powder_rows(case), mixture_rows(case)
+
+
+def powder_rows(case):
+    rows = []
+    for p in case.powders.values():
+        row = dict(powder=p.name, psd=p.psd.describe(),
+                   d10_um=p.psd.d_value(0.1), d50_um=p.psd.d_value(0.5), d90_um=p.psd.d_value(0.9),
+                   number_mean_diameter_um=p.psd.number_moment(1))
+        if p.fit is not None:
+            row["fit_rms_log_error"] = p.fit.rms_log_error
+            row["fit_max_relative_error"] = p.fit.max_relative_error
+        rows.append(row)
+    return rows
+
+
+def mixture_rows(case):
+    ours = mixture_moments_from_psd(case)
+    table = {}
+    if case.moments_table is not None:
+        table = {r.mixture: r for r in case.moments_table.itertuples()}
+    rows = []
+    for lab, m in ours.items():
+        row = dict(mixture=lab, mean_radius_um=m.mean_radius_um, polydispersity=m.polydispersity,
+                   skewness=m.skewness,
+                   number_fraction_first=m.number_fractions[0] if m.number_fractions else 1.0)
+        t = table.get(lab)
+        if t is not None:
+            row.update(table_mean_radius_um=t.mean_radius_um, table_polydispersity=t.polydispersity,
+                       table_skewness=t.skewness)
+        rows.append(row)
+    return rows
+
+
+def run_report(case_path, *, out=None, models=None, measurement_files=None):
+    from .report import write_report
+
+    case = load_case(case_path, measurement_files)
+    return case, write_report(case, out, models)
 
 
 def run_history(case_path, *, out=None):
@@ -133,7 +189,7 @@ def run_folder_meta(folder) -> dict:
     return read_meta(folder)
 
 
-def run_run(folder, *, timeout_s=3600.0, mpi=None, force=False, on_progress=None, allow_edited=False):
+def run_rendered(folder, *, timeout_s=3600.0, mpi=None, force=False, on_progress=None, allow_edited=False):
     """Run a rendered folder in place; record status.json (and result.json when it finished).
 
     The deck and meshes must be the ones rendered (their digest), unless ``allow_edited``, and
@@ -220,7 +276,7 @@ def run_calibrate(case_path, model, effect, on, *, resolution="quick", jobs=1, m
     c = calibrate(case, model, effect, on, resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates)
     # the ledger keeps calibration and validation errors apart
     from .compare import compare
-    from .models.dem import DemModel as DemPrediction
+    from .models.dem import DemResults
 
     for subset, obs in (("calibration", set(on)), ("validation", None)):
         meas = case.measurements
@@ -230,8 +286,7 @@ def run_calibrate(case_path, model, effect, on, *, resolution="quick", jobs=1, m
         sub = load_case(case_path, measurement_files)
         sub.measurements = meas[keep]
         try:
-            result = compare(sub, [DemPrediction(resolution=resolution, model=model),
-                                   DemPrediction(resolution=resolution, model=c.model)])
+            result = compare(sub, [DemResults(resolution=resolution, model=model), DemResults(resolution=resolution, model=c.model)])
         except InputError:
             continue
         _ledger.append(sub, result, command=f"calibrate --add {effect} --on {','.join(on)}", subset=subset,

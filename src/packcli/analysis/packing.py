@@ -1,9 +1,10 @@
 """Packing fraction of a bed of spheres, two ways.
 
-* **bulk** — total sphere volume over (container cross-section x bed height), the bed height
-  read from a surface map: the cross-section is cut into cells about two largest diameters
-  wide, each cell's surface is its highest sphere top, and the bed height is the median over
-  the cells (robust to a stray particle resting on top). That is what a tap- or bulk-density measurement reads off the cylinder.
+* **bulk** — sphere volume over (container cross-section x bed height), the bed height read
+  from a surface map: the cross-section is cut into cells one largest diameter wide, each cell's
+  surface is its highest sphere top, and the bed height is the median over the cells (robust to
+  a stray particle resting on top); the rough top layer is trimmed (``bulk_packing_fraction``).
+  That is what a tap- or bulk-density measurement reads off the cylinder.
 * **core** — the solid fraction of an interior window at least ``margin`` largest diameters
   from the walls, the floor and the surface (and at least one largest diameter across and two
   high, else no value), counting the part of every sphere that lies inside
@@ -57,7 +58,7 @@ def sphere_volumes(r) -> np.ndarray:
 
 
 def surface_height(x, y, z, r, container: Container, cell: float) -> tuple[float, np.ndarray]:
-    """Mean of the per-cell highest sphere tops (cells of size ``cell`` inside the container)."""
+    """Median of the per-cell highest sphere tops (cells of size ``cell`` inside the container)."""
     top = z + r
     if container.kind == "cylinder":
         xlo, xhi = container.x0 - container.radius, container.x0 + container.radius

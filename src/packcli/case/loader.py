@@ -16,8 +16,9 @@ import pandas as pd
 from ..errors import InputError
 from ..fileio import CONFIG_CAP, read_text
 from ..observables import DENSITY_TO_PF, OBSERVABLES
-from ..particles.psd import psd_from_spec
 from . import validate as v
+from .dem_table import DemSettings, parse_dem
+from .psd_spec import psd_from_spec
 from .tables import read_moments_table, read_observations
 
 TOP_KEYS = {"case", "material", "powders", "mixtures", "measurements", "models", "experiments", "magnetic", "dem"}
@@ -52,7 +53,7 @@ class DesmondConstants:
 
 
 @dataclass
-class TableModel:
+class ModelTable:
     name: str
     file: Path
     description: str
@@ -75,10 +76,10 @@ class Case:
     desmond_default: str | None = None
     moments_table: pd.DataFrame | None = None
     moments_table_file: Path | None = None
-    tables: dict[str, TableModel] = field(default_factory=dict)
+    tables: dict[str, ModelTable] = field(default_factory=dict)
     experiments: dict = field(default_factory=dict)
     magnetic: dict = field(default_factory=dict)
-    dem: object = None  # packcli.dem.settings.DemSettings
+    dem: DemSettings | None = None  # the [dem] table (case/dem_table.py)
     hamaker_constant: float | None = None  # J, [material] hamaker_constant_j
     psd_files: list[Path] = field(default_factory=list)  # tabulated PSDs the powders were read from
 
@@ -193,8 +194,6 @@ def load_case(path: str | Path, measurement_files: list[str | Path] | None = Non
     _load_models(raw, f, root, case)
     case.experiments = _load_experiments(raw, f)
     case.magnetic = _load_magnetic(raw, f, mixtures)
-    from ..dem.settings import parse_dem
-
     case.dem = parse_dem(raw.get("dem", {}), file=f)
     return case
 
@@ -350,7 +349,7 @@ def _load_models(raw, f, root, case: Case):
         v.check_keys(spec, {"file", "description"}, file=f, field=fld)
         path = v.case_path(root, v.get_str(spec, "file", file=f, field=fld), file=f, field=f"{fld}.file")
         data = read_observations(path, case.mixtures)
-        case.tables[name] = TableModel(name, path, v.get_str(spec, "description", file=f, field=fld, default=""),
+        case.tables[name] = ModelTable(name, path, v.get_str(spec, "description", file=f, field=fld, default=""),
                                        data)
 
 

@@ -26,8 +26,8 @@ import pandas as pd
 from ..errors import InputError, excerpt
 from ..fileio import TABLE_CAP, read_text
 from ..observables import OBSERVABLES
-from .validate import check_text
-
+from ..particles.psd import MAX_SIZE_UM, Tabulated
+from .validate import case_path, check_text
 
 # outcomes that may stand in the value column instead of a number
 OUTCOMES = {"repose_deg": ("no_flow",)}
@@ -81,7 +81,7 @@ def _number(cell: str, *, label, lineno, col, allow_empty=False):
     return x
 
 
-def read_observations(path: Path, mixtures, *, file_label=None, require_uncertainty_ok=True) -> pd.DataFrame:
+def read_observations(path: Path, mixtures, *, file_label=None) -> pd.DataFrame:
     """Read a long-format observation table (measurements, or a tabulated model's predictions).
 
     ``mixtures`` is the collection of labels the case defines; anything else is an error.
@@ -150,18 +150,12 @@ def read_moments_table(path: Path, mixtures, *, file_label=None) -> pd.DataFrame
 
 def read_psd_table(path_str: str, basis: str, *, base_dir, file, field):
     """A tabulated PSD: columns size_um and cumulative (undersize fraction, 0-1 or percent)."""
-    from ..particles.psd import Tabulated
-
-    from .validate import case_path
-
     path = case_path(Path(base_dir), path_str, file=file, field=field) if base_dir is not None else Path(path_str)
     rows = _open_rows(path, required=("size_um", "cumulative"), file_label=str(path))
     sizes = np.array([_number(r["size_um"], label=str(path), lineno=n, col="size_um") for n, r in rows])
     cum = np.array([_number(r["cumulative"], label=str(path), lineno=n, col="cumulative") for n, r in rows])
     if np.any(sizes <= 0) or np.any(np.diff(sizes) <= 0):
         raise InputError("size_um must be positive and strictly increasing", file=str(path))
-    from ..particles.psd import MAX_SIZE_UM
-
     if sizes.max() > MAX_SIZE_UM or sizes.min() < 1e-3:
         raise InputError(f"size_um must lie between 0.001 and {MAX_SIZE_UM:g} um", file=str(path))
     if np.any(np.diff(cum) < 0) or cum[0] < 0:

@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..case import validate as v
+from ..case.dem_table import DemSettings, with_contact
 from ..case.loader import parse_toml
 from ..errors import InputError
 from .contact import contact_model
-from .settings import DemSettings, with_contact
 
 
 @dataclass
@@ -29,6 +29,7 @@ class ModelFile:
     effects: dict = field(default_factory=dict)  # effect name -> validated parameter values
     description: str = ""
     file: Path | None = None
+    contact: dict = field(default_factory=dict)  # the file's [contact] overrides, as validated numbers
 
 
 def check_model_name(name: str, field: str = "--model") -> str:
@@ -57,9 +58,8 @@ def load_model(case, name: str = "baseline") -> ModelFile:
     meta = v.get_table(raw, "model", file=f, field="", default={})
     v.check_keys(meta, {"description"}, file=f, field="model")
     desc = v.get_str(meta, "description", file=f, field="model", default="")
-    settings = case.dem
-    settings = with_contact(settings, v.get_table(raw, "contact", file=f, field="", default={}), file=f,
-                            field="contact")
+    contact = v.get_table(raw, "contact", file=f, field="", default={})
+    settings = with_contact(case.dem, contact, file=f, field="contact")
     effects = {}
     for ename, values, fld in v.named_tables(v.get_table(raw, "effects", file=f, field="", default={}), "effects",
                                              file=f):
@@ -72,4 +72,32 @@ def load_model(case, name: str = "baseline") -> ModelFile:
         contact_model(settings.effects_on())
     except InputError as exc:
         raise InputError(exc.detail, file=f, field="effects") from None
-    return ModelFile(name, settings, effects, desc, path)
+    return ModelFile(name, settings, effects, desc, path, {k: float(x) for k, x in contact.items()})
+
+
+def model_text(description: str, effects: dict, contact: dict | None = None, comments=()) -> str:
+    """A model file's TOML: the description, the [contact] overrides and one [effects.NAME]
+    table per effect (numbers to 6 significant digits). load_model reads back what this writes."""
+    import json
+
+    lines = [f"# {c}" for c in comments]
+    # a JSON string of printable text is a TOML basic string
+    lines += ["[model]", f"description = {json.dumps(description, ensure_ascii=True)}"]
+    if contact:
+        lines.append("[contact]")
+        lines += [f"{k} = {float(x):.6g}" for k, x in contact.items()]
+    for name, values in effects.items():
+        lines.append(f"[effects.{name}]")
+        lines += [f"{k} = {float(x):.6g}" for k, x in values.items()]
+    return "\n".join(lines) + "\n"
+
+
+def write_model(case, name: str, *, description: str, effects: dict, contact: dict | None = None,
+                comments=()) -> Path:
+    """Write CASE/models/NAME.toml (atomically) and check that it loads as written."""
+    from ..fileio import write_text
+
+    check_model_name(name)
+    path = write_text(model_path(case, name), model_text(description, effects, contact, comments))
+    load_model(case, name)
+    return path

@@ -10,7 +10,7 @@ import functools
 import hashlib
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
@@ -19,11 +19,13 @@ import markupsafe
 
 from .. import __version__
 from ..case.validate import slug
+from ..constants import GRAVITY
 from ..errors import PackcliError
 from ..fileio import dumps
-from .setup import INSERT_VOLUME_FRACTION, RunSetup
+from .experiments import EXPERIMENTS
+from .experiments.base import INSERT_VOLUME_FRACTION
+from .setup import RunSetup
 
-TEMPLATES = {"fill": "cylinder_fill.lmp.j2", "tap": "tap_settling.lmp.j2", "repose": "repose_funnel.lmp.j2"}
 # tokens our own code renders: model keywords, file names, identifiers (no spaces, quotes, ;, $, newlines)
 _TOKEN = re.compile(r"^[A-Za-z0-9_.:/+-]+( [A-Za-z0-9_.:/+-]+)*$")
 # LIGGGHTS random seeds must be primes > 10000, and no two fixes of a deck may share one
@@ -105,7 +107,6 @@ class RenderedRun:
     meta: dict
     run_id: str = ""
     digest: str = ""
-    extra: dict = field(default_factory=dict)
 
 
 def _pair_matrix(n_types: int, wall_type: int):
@@ -119,6 +120,7 @@ def _pair_matrix(n_types: int, wall_type: int):
 
 
 def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline") -> RenderedRun:
+    exp = EXPERIMENTS[setup.experiment]
     ctx = setup.as_context()
     ctx.update(
         g=setup.geometry, p=setup.protocol, contact=setup.contact,
@@ -126,25 +128,20 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         skin=0.5 * setup.d_min, thermo_every=setup.chunk_steps,
         check_fraction_r=min(0.5, 1.2 * setup.timestep["fraction_of_rayleigh"] + 0.01),
         check_fraction_h=min(0.5, 1.2 * setup.timestep["fraction_of_hertz"] + 0.01),
-        lost="ignore" if setup.experiment == "repose" else "error",
-        boundary="p p f" if setup.geometry.get("container") == "periodic" else "f f f",
+        lost=exp.lost_atoms, boundary=setup.geometry["boundary"], gravity=GRAVITY,
         pair_matrix=_pair_matrix(setup.n_types, setup.wall_type),
         primes=[_prime(i) for i in range(len(setup.classes))],
         seed_dist=_prime(2 * setup.seed, start=50_000_000), seed_ins=_prime(2 * setup.seed + 1, start=50_000_000),
         insert_fraction=INSERT_VOLUME_FRACTION,
         total_mass_fraction=sum(c.mass_fraction for c in setup.classes),
-        ke_gate_per_particle=setup.settle_ke_ratio * setup.mean_particle_mass * 9.81 * setup.mean_diameter,
+        ke_gate_per_particle=setup.settle_ke_ratio * setup.mean_particle_mass * GRAVITY * setup.mean_diameter,
     )
-    files: dict[str, bytes] = {}
-    if setup.experiment == "repose":
-        from .funnel import funnel_stl
-
-        files.update(funnel_stl(setup))
-        ctx["mesh_files"] = sorted(files)
+    files: dict[str, bytes] = dict(exp.meshes(setup))
+    ctx["mesh_files"] = sorted(files)
     try:
-        deck = environment().get_template(TEMPLATES[setup.experiment]).render(**ctx)
+        deck = environment().get_template(exp.template).render(**ctx)
     except jinja2.UndefinedError as exc:
-        raise DeckRenderError(f"template {TEMPLATES[setup.experiment]}: {exc}") from None
+        raise DeckRenderError(f"template {exp.template}: {exc}") from None
     files["in.deck"] = deck.encode()
     meta = {
         "experiment": setup.experiment, "mixture": setup.mixture, "resolution": setup.resolution,

@@ -5,7 +5,6 @@ rendered, and the files a run writes, which are cleared before it runs again."""
 from __future__ import annotations
 
 import json
-import math
 import re
 from pathlib import Path
 
@@ -13,6 +12,8 @@ from ..case import validate as v
 from ..errors import InputError, excerpt
 from ..fileio import CONFIG_CAP, read_regular, read_text
 from .deck_check import FILE_NAME, check_deck
+from .experiments import EXPERIMENTS
+from .experiments.base import meta_number
 from .render import content_digest
 
 META_FILE = "meta.json"
@@ -23,21 +24,12 @@ PID_FILE = "liggghts.pid"
 OUTPUT_FILES = (STATUS_FILE, RESULT_FILE, "fill.dump", "taps.dump", "heap.dump", "inserted.txt", "stdout.txt",
                 "log.liggghts", PID_FILE)
 INPUT_CAP = 64 << 20  # a deck of 10,000 taps is about 9 MB
-EXPERIMENTS = ("fill", "tap", "repose")
-MAX_TAPS = 10000  # as [dem.tap] taps
 _HEX64 = re.compile(r"^[0-9a-f]{64}$")
 _RUN_ID = re.compile(r"^[a-z0-9][a-z0-9._+-]{0,159}$")
 
 # (key, low, high, whole number) of the numbers packcli reads from meta.json
 _NUMBERS = (("seed", 1, 1e6, True), ("mpi", 1, 64, True), ("estimated_particles", 1, 5e6, True),
             ("mean_particle_mass", 1e-30, 1e3, False), ("chunk_steps", 1, 1e9, True), ("max_chunks", 1, 1e8, True))
-_GEOMETRY = {
-    "fill": (("container_radius_m", 1e-9, 100), ("half_side_m", 1e-9, 100), ("lid_z_m", 1e-9, 1e3),
-             ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3)),
-    "repose": (("tip_z_m", 1e-9, 1e3), ("plate_radius_m", 1e-9, 100), ("orifice_diameter_m", 1e-9, 100),
-               ("box_xy_m", 1e-9, 1e3), ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3)),
-}
-_GEOMETRY["tap"] = _GEOMETRY["fill"]
 
 
 def read_meta(folder) -> dict:
@@ -54,21 +46,6 @@ def read_meta(folder) -> dict:
     return meta
 
 
-def _number(d: dict, key: str, lo, hi, whole: bool, *, file, field):
-    where = f"{field}.{key}" if field else key
-    if key not in d:
-        raise InputError("missing", file=file, field=where)
-    x = d[key]
-    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-        raise InputError(f"must be a finite number (got {excerpt(x) if isinstance(x, str) else type(x).__name__})",
-                         file=file, field=where)
-    if not lo <= x <= hi:
-        raise InputError(f"{x:g} is outside {lo:g}..{hi:g}", file=file, field=where)
-    if whole and x != int(x):
-        raise InputError(f"must be a whole number (got {x:g})", file=file, field=where)
-    return x
-
-
 def _string(d: dict, key: str, pattern, *, file, field=""):
     x = d.get(key)
     if not isinstance(x, str) or not pattern.fullmatch(x):
@@ -79,33 +56,30 @@ def _string(d: dict, key: str, pattern, *, file, field=""):
 def check_meta(meta, file: str):
     if not isinstance(meta, dict):
         raise InputError("must be a JSON object (the run's metadata)", file=file)
-    exp = meta.get("experiment")
-    if exp not in EXPERIMENTS:
-        raise InputError(f"unknown experiment {excerpt(str(exp))} (known: {', '.join(EXPERIMENTS)})", file=file,
+    name = meta.get("experiment")
+    if name not in EXPERIMENTS:
+        raise InputError(f"unknown experiment {excerpt(str(name))} (known: {', '.join(EXPERIMENTS)})", file=file,
                          field="experiment")
+    exp = EXPERIMENTS[name]
     _string(meta, "mixture", v.LABEL_RE, file=file)
     _string(meta, "run_id", _RUN_ID, file=file)
     _string(meta, "digest", _HEX64, file=file)
     if not isinstance(meta.get("liggghts_version"), str) or len(meta["liggghts_version"]) > 200:
         raise InputError("missing or not a version string", file=file, field="liggghts_version")
     for key, lo, hi, whole in _NUMBERS:
-        _number(meta, key, lo, hi, whole, file=file, field="")
+        meta_number(meta, key, lo, hi, whole, file=file, field="")
     classes = meta.get("classes")
     if not isinstance(classes, list) or not 1 <= len(classes) <= 256 or not all(isinstance(c, dict) for c in classes):
         raise InputError("must be a list of 1-256 particle classes", file=file, field="classes")
     for i, c in enumerate(classes):
-        _number(c, "diameter_m", 1e-12, 10.0, False, file=file, field=f"classes[{i}]")
-        _number(c, "mass_fraction", 0.0, 1.0, False, file=file, field=f"classes[{i}]")
+        meta_number(c, "diameter_m", 1e-12, 10.0, False, file=file, field=f"classes[{i}]")
+        meta_number(c, "mass_fraction", 0.0, 1.0, False, file=file, field=f"classes[{i}]")
     for key in ("geometry", "protocol"):
         if not isinstance(meta.get(key), dict):
             raise InputError("must be a JSON object", file=file, field=key)
-    g = meta["geometry"]
-    for key, lo, hi in _GEOMETRY[exp]:
-        _number(g, key, lo, hi, False, file=file, field="geometry")
-    if exp != "repose" and g.get("container") not in ("cylinder", "periodic"):
-        raise InputError("must be cylinder or periodic", file=file, field="geometry.container")
-    if exp == "tap":
-        _number(meta["protocol"], "taps", 1, MAX_TAPS, True, file=file, field="protocol")
+    for key, lo, hi in exp.geometry_keys:
+        meta_number(meta["geometry"], key, lo, hi, False, file=file, field="geometry")
+    exp.check_meta(meta, file)
     inputs = meta.get("inputs", ["in.deck"])
     if not isinstance(inputs, list) or "in.deck" not in inputs or \
             not all(isinstance(n, str) and FILE_NAME.fullmatch(n) for n in inputs) or META_FILE in inputs:
@@ -115,10 +89,7 @@ def check_meta(meta, file: str):
 
 def stage_names(meta: dict) -> list[str]:
     """The settle stages of a run, in the order the deck prints them."""
-    if meta["experiment"] == "repose":
-        return ["heap"]
-    taps = int(meta["protocol"]["taps"]) if meta["experiment"] == "tap" else 0
-    return ["fill"] + [f"tap{i}" for i in range(1, taps + 1)]
+    return EXPERIMENTS[meta["experiment"]].stages(meta["protocol"])
 
 
 class EditedDeck(InputError):

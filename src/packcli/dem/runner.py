@@ -27,13 +27,15 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from ..constants import GRAVITY
 from ..errors import InputError, PackcliError, ReadError, SetupError
 from ..fileio import CONFIG_CAP, dumps, read_regular, write_text
 from .deck_check import check_deck
 from .profile import Profile
 from .run_folder import INPUT_CAP, PID_FILE, RESULT_FILE, STATUS_FILE
+
 # statuses that depend on the machine, not on the run: tried again next time
-RETRY = {"binary_missing", "timeout", "interrupted"}
+RETRY = {"binary_missing", "timeout"}
 _CHUNK = re.compile(r"^PACKCLI chunk (\S+) (\d+) (\S+) (\d+)", re.M)
 _MARK = re.compile(r"^PACKCLI (settled|not_settled) (\S+) (\d+) (\S+)", re.M)
 
@@ -289,7 +291,7 @@ def explode_limit_of(geometry: dict, particles: int, mean_mass: float) -> float:
     """Kinetic energy no granular bed here can reach: 100 x the potential energy of all its
     particles lifted through the whole box height."""
     height = geometry.get("box_z_hi_m", 0.0) - geometry.get("box_z_lo_m", 0.0) or 1.0
-    return 100.0 * max(particles, 1) * 3 * mean_mass * 9.81 * height
+    return 100.0 * max(particles, 1) * 3 * mean_mass * GRAVITY * height
 
 
 def _report_progress(out_path: Path, seen: int, run_id: str, on_progress) -> int:

@@ -1,5 +1,5 @@
-"""From a case and a mixture to the numbers of one DEM run: particle classes, container and
-funnel geometry in units of the largest particle, the time step from the Rayleigh and Hertz
+"""From a case and a mixture to the numbers of one DEM run: particle classes, the experiment's
+geometry in units of the largest particle (dem/experiments), the time step from the Rayleigh and Hertz
 times, chunk sizes for the settle gate. Everything here is plain numbers (SI) that the deck
 templates render; nothing is a string from the case.
 """
@@ -9,16 +9,13 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
+from ..case.dem_table import RESOLUTIONS, DemSettings
+from ..constants import GRAVITY
 from ..errors import InputError
 from ..particles.psd import characteristic_diameter, size_classes
 from .contact import contact_line, contact_model, pair_properties
-from .settings import RESOLUTIONS, DemSettings
+from .experiments import experiment as experiment_named
 
-G = 9.81  # m/s2
-# fill: particles are created at this solid fraction in the insertion region, then poured
-INSERT_VOLUME_FRACTION = 0.35
-# expected poured packing used only to size the insertion (the result is measured, not assumed)
-PF_GUESS = 0.6
 # LIGGGHTS 3.8 on one core here: ~4.5 M particle-steps/s (shared/liggghts-notes.md), for the cost message
 PARTICLE_STEPS_PER_S = 4.5e6
 
@@ -193,52 +190,20 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     d_min = min(c.diameter_m for c in classes)
     d_mean, m_mean, count_per_volume = _mean_particle(classes, density)
     n_types = len({c.powder for c in classes}) + 1  # powder types + the wall type
-    geometry, protocol = {}, {}
-    if experiment in ("fill", "tap"):
-        R = 0.5 * s.container_diameters * d_max
-        H = s.bed_height_diameters * d_max
-        periodic = s.container == "periodic"
-        # periodic: a square cell of side container_diameters x d_max, no side walls
-        area = (2 * R) ** 2 if periodic else math.pi * R * R
-        v_solid = area * H * PF_GUESS
-        r_ins = R - 0.6 * d_max
-        ins_area = area if periodic else math.pi * r_ins * r_ins
-        h_ins = v_solid / (INSERT_VOLUME_FRACTION * ins_area)
-        z_ins = 0.5 * d_max
-        lid = z_ins + h_ins + d_max
-        top = lid + d_max
-        if ins_area * h_ins < 2e-10:
-            raise InputError(f"the insertion region ({ins_area * h_ins:.2g} m3) is below LIGGGHTS' floor of "
-                             f"1e-10 m3: raise dem.size_scale (now {s.size_scale:g})", file=str(case.file),
-                             field="dem.size_scale")
-        geometry = dict(container=s.container, container_radius_m=R, container_diameter_m=2 * R, bed_height_m=H,
-                        insert_radius_m=r_ins, half_side_m=R,
-                        insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins, box_xy_m=R if periodic else R + 0.5 * d_max,
-                        box_z_lo_m=-2.0 * d_max, box_z_hi_m=top, lid_z_m=lid, solid_volume_m3=v_solid,
-                        solid_mass_kg=v_solid * density)
-        v_pour = math.sqrt(2 * G * (z_ins + h_ins))
-        v_tap = math.sqrt(2 * G * s.tap_height_mm * 1e-3)
-        v_max = max(v_pour, v_tap if experiment == "tap" else 0.0)
-        protocol = dict(taps=int(s.taps) if experiment == "tap" else 0, tap_height_m=s.tap_height_mm * 1e-3,
-                        tap_impact_velocity=v_tap)
-        n_est = int(round(v_solid * count_per_volume))
-        fall_time = math.sqrt(2 * (z_ins + h_ins) / G)
-    elif experiment == "repose":
-        from .funnel import funnel_geometry
-
-        geometry, v_max, v_solid, fall_time = funnel_geometry(case, s, d_max)
-        n_est = int(round(v_solid * count_per_volume))
-    else:
-        raise InputError(f"unknown experiment {experiment!r} (fill, tap, repose)", field="--experiment")
+    exp = experiment_named(experiment)
+    layout = exp.layout(case, s, d_max, density)
+    geometry, protocol, v_max, fall_time = layout.geometry, layout.protocol, layout.v_max, layout.fall_time
+    geometry["boundary"] = exp.boundary(geometry)
+    n_est = int(round(layout.solid_volume * count_per_volume))
     if n_est > s.max_particles:
         raise InputError(f"{experiment} of {mixture} at resolution {resolution} needs ~{n_est} particles, more than "
                          f"dem.max_particles = {s.max_particles}: use a coarser resolution or raise the limit",
                          file=str(case.file), field="dem.max_particles")
     dt, ts = _timestep(classes, density, s.contact, s, v_max)
-    chunk_time = 0.5 * math.sqrt(d_max / G)
+    chunk_time = 0.5 * math.sqrt(d_max / GRAVITY)
     chunk_steps = max(200, int(math.ceil(chunk_time / dt)))
     max_chunks = max(2, int(math.ceil(max(s.max_settle_time_s, 3 * fall_time) / (chunk_steps * dt))))
-    stages = 1 + (protocol["taps"] if experiment == "tap" else 0)
+    stages = len(exp.stages(protocol))
     cost = n_est * stages * max_chunks * chunk_steps  # the time caps of every stage: the worst case
     if cost > s.max_particle_steps:
         days = cost / PARTICLE_STEPS_PER_S / 86400

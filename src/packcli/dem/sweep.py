@@ -16,25 +16,23 @@ import math
 import os
 import threading
 import time
-from contextlib import contextmanager
 from concurrent.futures import ThreadPoolExecutor, as_completed
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
 from .. import __version__
+from ..case.dem_table import RESOLUTIONS
 from ..case.validate import slug
 from ..errors import InputError, PackcliError
 from ..fileio import dumps, write_text
-from .experiments import OBSERVABLES, read_results
+from .experiments import EXPERIMENTS, experiment, read_results
 from .profile import Profile
 from .render import render
 from .runner import execute
-from .settings import RESOLUTIONS
 from .setup import build_setup
-
-EXPERIMENTS = ("fill", "tap", "repose")
 
 
 @dataclass
@@ -53,15 +51,6 @@ def sweep_dir(case, model: str, resolution: str) -> Path:
     return case.results_dir() / "dem" / slug(model) / resolution
 
 
-def default_mixtures(case, experiment: str) -> list[str]:
-    """Repose runs where an angle was measured (pure powders in the paper), else every mixture."""
-    if experiment == "repose":
-        m = case.measurements
-        labs = set(m[m.observable == "repose_deg"].mixture) if len(m) else set()
-        return [lab for lab in case.mixtures if lab in labs] or list(case.mixtures)
-    return list(case.mixtures)
-
-
 def plan(case, experiments, mixtures=None, *, resolution="default", replicates=None, mpi=1, settings=None,
          model="baseline", version="unknown", seed_offset=0):
     """Render every run of the sweep (cheap, and it validates everything before anything runs)."""
@@ -69,8 +58,7 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
         if names is not None and (not names or len(set(names)) != len(names)):
             raise InputError("must name each item once, and at least one", field=opt)
     for e in experiments:
-        if e not in EXPERIMENTS:
-            raise InputError(f"unknown experiment {e!r} (known: {', '.join(EXPERIMENTS)})", field="--experiments")
+        experiment(e, field="--experiments")
     if resolution not in RESOLUTIONS:
         raise InputError(f"must be one of {', '.join(RESOLUTIONS)}", field="--resolution")
     for m in mixtures or []:
@@ -79,7 +67,7 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
     reps = replicates or RESOLUTIONS[resolution].replicates
     out = []
     for e in experiments:
-        for mix in (mixtures or default_mixtures(case, e)):
+        for mix in (mixtures or EXPERIMENTS[e].default_mixtures(case)):
             for seed in range(1 + seed_offset, reps + 1 + seed_offset):
                 setup = build_setup(case, mix, e, resolution=resolution, seed=seed, settings=settings, mpi=mpi)
                 out.append(render(setup, version, model_name=model))
@@ -162,7 +150,8 @@ def _dask_task(rendered, runs_dir, timeout_s, force, mpi):
 
 def _run_dask(rendered, runs_dir, timeout_s, force, mpi, scheduler, jobs, statuses, on_event):
     try:
-        from dask.distributed import Client, LocalCluster, as_completed as dask_completed
+        from dask.distributed import Client, LocalCluster
+        from dask.distributed import as_completed as dask_completed
     except ImportError:
         raise InputError("needs dask.distributed: pip install 'packcli[dask]'", field="--executor") from None
     cluster = None
@@ -298,12 +287,10 @@ def aggregate(table: pd.DataFrame) -> pd.DataFrame:
         return pd.DataFrame(columns=["mixture", "experiment", "observable", "value", "sem", "n", "n_failed"])
     for (mix, exp), g in table.groupby(["mixture", "experiment"], sort=False):
         ok = g[g.status == "finished"]
-        extra = {"bulk_pf": ["bulk_core_pf"], "tap_pf": ["tap_core_pf", "hausner_ratio", "carr_index"]}
-        for obs in OBSERVABLES[exp]:
-            for col in [obs] + extra.get(obs, []):
-                vals = ok[col].dropna().to_numpy()
-                rows.append({"mixture": mix, "experiment": exp, "observable": col,
-                             "value": float(vals.mean()) if len(vals) else math.nan,
-                             "sem": float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.nan,
-                             "n": int(len(vals)), "n_failed": int(len(g) - len(ok))})
+        for col in EXPERIMENTS[exp].result_columns:
+            vals = ok[col].dropna().to_numpy()
+            rows.append({"mixture": mix, "experiment": exp, "observable": col,
+                         "value": float(vals.mean()) if len(vals) else math.nan,
+                         "sem": float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.nan,
+                         "n": int(len(vals)), "n_failed": int(len(g) - len(ok))})
     return pd.DataFrame(rows)

@@ -19,11 +19,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import minimize_scalar
 
+from ..dem.experiments import MEASURED_BY
+from ..dem.models import write_model
 from ..errors import CalculationFailed, InputError
-from ..fileio import write_text
 from ..observables import display
-from .diagnose import EXPERIMENT_OF, _sweep, plan_of
-
+from .predict import plan_of, predict
 
 MISSING_PENALTY = 1e6  # chi^2 added per calibration point without a number
 
@@ -60,8 +60,20 @@ def _metrics(points, pred):
     return out
 
 
-def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, bounds=None, max_evals=8,
-              replicates=None):
+def chi2_of(cal, pred) -> tuple[float, int]:
+    """(chi^2, points with a number) of predictions against calibration points (mixture,
+    observable, measured, sigma). Weighted by the measurement's sigma alone: with the
+    evaluation's own replicate SEM in the denominator a noisier evaluation looks better
+    (measured on the paper case: S repose 26.3 +- 2.7 deg beat 29.2 +- 0.1 deg and stopped the
+    search far below the angle). A point without a number costs MISSING_PENALTY: a value at which
+    a measured point gives none (a funnel that arches where the real powder flowed) cannot win
+    by having fewer terms."""
+    terms = [((m - pred[(mix, o)][0]) / s) ** 2 for mix, o, m, s in cal if (mix, o) in pred]
+    return float(np.sum(terms)) + MISSING_PENALTY * (len(cal) - len(terms)), len(terms)
+
+
+def _request(case, model_name, effect_name, on, bounds):
+    """The checked calibration request: (effect, its parameter, base model, measurements, bounds)."""
     from ..dem.models import load_model
     from ..effects import EFFECTS
 
@@ -78,43 +90,43 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
     if effect_name in base.effects:
         raise InputError(f"{base.name} already has {effect_name}", field="--add")
     meas = case.measurements
-    meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(EXPERIMENT_OF))]
-    on = list(on)
+    meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(MEASURED_BY))]
     for o in on:
         if o not in set(meas.observable):
             raise InputError(f"no measured {o} to calibrate on (measured: {', '.join(sorted(set(meas.observable)))})",
                              field="--on")
-    cal = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable in on]
-    val = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable not in on]
     # search in log space between probe/30 and 10 x probe (within the physical range): a parameter
     # such as a cohesion energy density spans decades, and the bounded method then needs few runs
     lo, hi = bounds or (max(p.lo, p.probe / 30.0), min(p.hi, 10 * p.probe))
     if not (p.lo <= lo < hi <= p.hi and lo > 0):
         raise InputError(f"bounds must be positive and lie in the physical range {p.lo:g}..{p.hi:g}",
                          field="--bounds")
-    cal_plan = plan_of(meas[meas.observable.isin(on)])
+    return eff, p, base, meas, (lo, hi)
+
+
+def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, bounds=None, max_evals=8,
+              replicates=None):
+    on = list(on)
+    eff, p, base, meas, (lo, hi) = _request(case, model_name, effect_name, on, bounds)
+    cal = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable in on]
+    val = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable not in on]
     messages, evals = [], []
 
     def settings_at(x):
         return eff.apply(base.settings, eff.validate({p.name: float(x)}))
 
+    def run(settings, name, plan):
+        return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=replicates)
+
     def chi2(x):
-        name = f"{base.name}+{effect_name}={x:.6g}"
-        pred, res = _sweep(case, settings_at(x), name, cal_plan, resolution, jobs, replicates)
+        pred, res = run(settings_at(x), f"{base.name}+{effect_name}={x:.6g}", plan_of(meas[meas.observable.isin(on)]))
         for st in res.failed:
             messages.append(f"{p.name} = {x:.4g}: run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
-        # weighted by the measurement's sigma alone: with the evaluation's own replicate SEM in the
-        # denominator a noisier evaluation looks better (measured on the paper case: S repose
-        # 26.3 +- 2.7 deg beat 29.2 +- 0.1 deg and stopped the search far below the angle)
-        terms = [((m - pred[(mix, o)][0]) / s) ** 2 for mix, o, m, s in cal if (mix, o) in pred]
-        missing = len(cal) - len(terms)
-        # a value at which a measured point gives no number (a funnel that arches where the real
-        # powder flowed) cannot be the answer: it may not win by having fewer terms
-        value = float(np.sum(terms)) + MISSING_PENALTY * missing
-        if missing:
-            messages.append(f"{p.name} = {x:.4g}: {missing} calibration point(s) without a number; "
+        value, n = chi2_of(cal, pred)
+        if n < len(cal):
+            messages.append(f"{p.name} = {x:.4g}: {len(cal) - n} calibration point(s) without a number; "
                             f"that value counts as infeasible")
-        evals.append((float(x), value, len(terms)))
+        evals.append((float(x), value, n))
         return value
 
     minimize_scalar(lambda u: chi2(10.0**u), bounds=(math.log10(lo), math.log10(hi)), method="bounded",
@@ -125,26 +137,14 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
     best = min(evals, key=lambda e: e[1])[0]  # the best value evaluated (the bounded method's answer is one)
     sigma = _curvature_sigma(evals, best)
     new_name = f"{base.name}_{effect_name}"
-    path = case.root / "models" / f"{new_name}.toml"
-    effects = {**base.effects, effect_name: {p.name: best}}
-    text = [f"# written by packcli calibrate: {effect_name} fitted on {', '.join(on)} at resolution {resolution}",
-            f"# {p.name} = {best:.6g} +- {sigma:.2g} {p.unit} ({len(evals)} evaluations)",
-            "[model]", f'description = "{base.name} + {effect_name} calibrated on {" ".join(on)}"']
-    for en, values in effects.items():
-        text.append(f"[effects.{en}]")
-        text += [f"{k} = {v:.6g}" for k, v in values.items()]
-    if base.file is not None:  # keep the base model's contact overrides
-        from ..case.loader import parse_toml
-
-        raw = parse_toml(base.file)
-        if raw.get("contact"):
-            text.append("[contact]")
-            text += [f"{k} = {float(v):.6g}" for k, v in raw["contact"].items()]
-    write_text(path, "\n".join(text) + "\n")
+    path = write_model(case, new_name, description=f"{base.name} + {effect_name} calibrated on {' '.join(on)}",
+                       effects={**base.effects, effect_name: {p.name: best}}, contact=base.contact,
+                       comments=[f"written by packcli calibrate: {effect_name} fitted on {', '.join(on)} at "
+                                 f"resolution {resolution}",
+                                 f"{p.name} = {best:.6g} +- {sigma:.2g} {p.unit} ({len(evals)} evaluations)"])
     # before and after on every measured point: calibration and validation sets apart
-    all_plan = plan_of(meas)
-    before, _ = _sweep(case, base.settings, base.name, all_plan, resolution, jobs, replicates)
-    after, after_run = _sweep(case, settings_at(best), new_name, all_plan, resolution, jobs, replicates)
+    before, _ = run(base.settings, base.name, plan_of(meas))
+    after, after_run = run(settings_at(best), new_name, plan_of(meas))
     for st in after_run.failed:
         messages.append(f"validation run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
     calm = {o: {"before": m, "after": _metrics(cal, after).get(o)} for o, m in _metrics(cal, before).items()}

@@ -32,10 +32,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from ..constants import GRAVITY
+from ..dem.experiments import MEASURED_BY
 from ..errors import InputError
+from .predict import plan_of, predict
 
-EXPERIMENT_OF = {"bulk_pf": "tap", "tap_pf": "tap", "repose_deg": "repose", "hausner_ratio": "tap"}
-DEM_OBSERVABLES = ("bulk_pf", "tap_pf", "hausner_ratio", "repose_deg")
+DEM_OBSERVABLES = tuple(MEASURED_BY)  # what the loop's runs predict
 COLLINEAR = 0.95
 CHI2_NOISE = 2.0
 MIN_EXPLAINED = 1.0 / 3.0
@@ -54,45 +56,6 @@ class Diagnosis:
     notes: list = field(default_factory=list)
 
 
-def _predictions(results: pd.DataFrame) -> dict:
-    out = {}
-    for r in results.itertuples():
-        if r.experiment == EXPERIMENT_OF.get(r.observable) and r.value == r.value:
-            out[(r.mixture, r.observable)] = (float(r.value), 0.0 if r.sem != r.sem else float(r.sem))
-    return out
-
-
-def plan_of(points_or_meas) -> dict:
-    """experiment -> the mixtures where one of its observables was measured (a repose run only
-    where an angle was measured: the funnel of a fines-rich mixture is the dearest run there is)."""
-    out: dict = {}
-    for r in points_or_meas.itertuples():
-        exp = EXPERIMENT_OF[r.observable]
-        out.setdefault(exp, [])
-        if r.mixture not in out[exp]:
-            out[exp].append(r.mixture)
-    return out
-
-
-class _Runs:
-    def __init__(self, results):
-        self.runs = [st for r in results for st in r.runs]
-        self.failed = [st for r in results for st in r.failed]
-
-
-def _sweep(case, settings, name, plan, resolution, jobs, replicates):
-    from ..dem.sweep import run_sweep
-
-    order = list(case.mixtures)
-    pred, results = {}, []
-    for exp in sorted(plan, key=["tap", "repose"].index):
-        res = run_sweep(case, [exp], sorted(plan[exp], key=order.index), resolution=resolution, jobs=jobs,
-                        settings=settings, model=name, replicates=replicates)
-        pred.update(_predictions(res.results[res.results.experiment == exp]))
-        results.append(res)
-    return pred, _Runs(results)
-
-
 WEAKER_PROBES = 2  # how many times a probe that gives no number somewhere is weakened there
 WEAKER_FACTOR = 0.3
 
@@ -102,11 +65,6 @@ def _shown(obs, delta):
 
     k, unit = display(obs)
     return f"{k * delta:+.2f} {unit}".rstrip()
-
-
-def probe_settings(base, effect):
-    values = {p.name: p.probe for p in effect.parameters}
-    return effect.apply(base.settings, effect.validate(values)), values
 
 
 def triage(case, points: pd.DataFrame) -> list:
@@ -125,7 +83,7 @@ def triage(case, points: pd.DataFrame) -> list:
             d = 2 * mom.mean_radius_um * 1e-6
             # granular Bond number of the number-mean particle: van der Waals A d / (24 z0^2), z0 = 0.4 nm,
             # over its weight (Castellanos, Adv. Phys. 54, 263 (2005))
-            weight = math.pi / 6 * d**3 * case.true_density * 1000 * 9.81
+            weight = math.pi / 6 * d**3 * case.true_density * 1000 * GRAVITY
             g["bond_number"] = hamaker * d / (24 * (0.4e-9) ** 2) / weight
         groups[lab] = g
     for obs, gp in points.groupby("observable"):
@@ -138,6 +96,120 @@ def triage(case, points: pd.DataFrame) -> list:
     return rows
 
 
+@dataclass
+class Response:
+    """What the runs measured for one candidate effect: its response at the probe strength on each
+    measured point (NaN where it gave no number) and on every mixture of each DEM observable."""
+
+    effect: str
+    parameter: str
+    unit: str
+    lo: float  # the parameter's physical range
+    hi: float
+    now: float  # the model's value, the response is measured from
+    probe: float
+    at_points: np.ndarray
+    by_observable: dict
+    moves: tuple = ()
+    failed_runs: int = 0
+
+
+def measure_response(eff, base, points, base_pred, mixtures, run, measured_observables) -> tuple[Response, list]:
+    """Run the effect at its probe (and, where the probe gives no number at a point, at weaker
+    strengths there; from its reference where switching it on changes more than its strength);
+    the response per probe strength at every point, and notes on how it was measured."""
+    pname = eff.parameters[0].name
+    probe = {p.name: p.probe for p in eff.parameters}
+    plan = plan_of(points)
+    pred, res = run(eff.apply(base.settings, eff.validate(probe)), f"{base.name}+{eff.name}", plan)
+    failed, notes = sum(not s.ok for s in res.runs), []
+    ref_pred = base_pred
+    now = eff.reference[pname] if eff.reference else eff.current_value(base.settings, pname)
+    if eff.reference:
+        # the response is the effect's strength alone: measured from the effect at no strength
+        ref_pred, ref_res = run(eff.apply(base.settings, eff.validate(eff.reference)), f"{base.name}+{eff.name}-zero",
+                                plan)
+        failed += sum(not s.ok for s in ref_res.runs)
+        shift = []
+        for o in measured_observables:
+            d = [ref_pred[k][0] - base_pred[k][0] for k in base_pred if k[1] == o and k in ref_pred]
+            if d:
+                shift.append(f"{o} by {_shown(o, float(np.mean(d)))} on average ({len(d)} points)")
+        notes.append(f"{eff.name} at zero strength is not the model: switching it on moves "
+                     f"{', '.join(shift) or 'nothing measured'}; its response is measured from there")
+    # response per unit of the parameter at each point, each from the strongest probe that gave a
+    # number there: a probe that arches the funnel (no flow) is weakened for those points only
+    strength = {k: probe[pname] for k in pred}
+    measured = list(zip(points.mixture, points.observable))
+    missing = [k for k in measured if k in ref_pred and k not in pred]
+    for attempt in range(1, WEAKER_PROBES + 1):
+        if not missing or not eff.can_weaken():
+            break
+        weaker = now + (probe[pname] - now) * WEAKER_FACTOR**attempt
+        wplan = plan_of(pd.DataFrame([{"mixture": m, "observable": o} for m, o in missing]))
+        wpred, wres = run(eff.apply(base.settings, eff.validate({**probe, pname: weaker})),
+                          f"{base.name}+{eff.name}+weak{attempt}", wplan)
+        failed += sum(not s.ok for s in wres.runs)
+        for k in missing:
+            if k in wpred:
+                pred[k], strength[k] = wpred[k], weaker
+        found = [f"{m} {o}" for m, o in missing if (m, o) in wpred]
+        if found:
+            notes.append(f"{eff.name}: the probe gave no number at {', '.join(found)}; measured there at "
+                         f"{pname} = {weaker:.3g} {eff.parameters[0].unit}")
+        missing = [k for k in missing if k not in wpred]
+
+    def per_unit(key):
+        if key not in pred or key not in ref_pred or strength[key] == now:
+            return math.nan
+        return (pred[key][0] - ref_pred[key][0]) / (strength[key] - now)
+
+    span = probe[pname] - now  # responses are reported per probe strength (per-unit x span)
+    p = eff.parameter(pname)
+    return Response(eff.name, pname, p.unit, p.lo, p.hi, now, probe[pname],
+                    np.array([per_unit(k) * span for k in measured]),
+                    {o: np.array([per_unit((m, o)) * span for m in mixtures]) for o in DEM_OBSERVABLES},
+                    tuple(eff.moves), failed), notes
+
+
+def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndarray, dict]:
+    """The arithmetic of a diagnosis, on plain arrays: the residual (measured - model) at each
+    point, its sigma, a label per point and each candidate's Response. Every candidate is judged
+    on the points where all of them gave a number; the residual is fitted as a non-negative
+    multiple a of each response (weighted 1/sigma^2), capped where the implied parameter leaves
+    the physical range; explained = 1 - |r - a R|^2_w / |r|^2_w. Returns (ranking best first,
+    chi2/N on the common points, the common-point mask, effect -> weighted response there)."""
+    residual, sigma = np.asarray(residual, float), np.asarray(sigma, float)
+    w = 1.0 / sigma
+    rw = residual * w
+    common = np.all([np.isfinite(r.at_points) for r in responses], axis=0) if responses else \
+        np.ones(len(residual), bool)
+    rw_c = rw[common]
+    chi2 = float(np.mean(rw_c**2)) if common.any() else float(np.mean(rw**2))
+    tot = float(np.sum(rw_c**2))
+    idx = np.where(common)[0]
+    ranking, weighted = [], {}
+    for r in responses:
+        Rw = r.at_points[common] * w[common]
+        weighted[r.effect] = Rw
+        denom = float(Rw @ Rw)
+        a = max(0.0, float(Rw @ rw_c) / denom) if denom > 0 else 0.0
+        implied = r.now + a * (r.probe - r.now)
+        # an effect can explain only what it does inside its physical range: the fit is capped there
+        edge = r.hi if r.probe >= r.now else r.lo
+        a_max = (edge - r.now) / (r.probe - r.now) if r.probe != r.now else 0.0
+        a_used = min(a, max(a_max, 0.0))
+        explained = 1.0 - float(np.sum((rw_c - a_used * Rw) ** 2)) / tot if tot > 0 else 0.0
+        contrib = a_used * Rw * rw_c
+        evidence = [labels[idx[i]] for i in np.argsort(-contrib)[:3] if contrib[i] > 0]
+        ranking.append({"effect": r.effect, "explained": max(0.0, explained), "scale": a, "parameter": r.parameter,
+                        "unit": r.unit, "probe": r.probe, "implied": implied, "in_range": r.lo <= implied <= r.hi,
+                        "evidence": evidence, "failed_runs": r.failed_runs, "points_used": int(common.sum()),
+                        "moves": list(r.moves)})
+    ranking.sort(key=lambda d: -d["explained"])
+    return ranking, chi2, common, weighted
+
+
 def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None):
     from ..dem.models import load_model
     from ..effects import EFFECTS
@@ -148,12 +220,15 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         if n not in EFFECTS:
             raise InputError(f"unknown effect {n!r} (known: {', '.join(EFFECTS)})", field="--candidates")
     meas = case.measurements
-    meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(EXPERIMENT_OF))]
+    meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(MEASURED_BY))]
     if meas.empty:
         raise InputError("no measured bulk_pf, tap_pf or repose_deg to diagnose with", field="measurements")
-    plan = plan_of(meas)
+
+    def run(settings, name, plan):
+        return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=replicates)
+
     mixtures = sorted(set(meas.mixture), key=list(case.mixtures).index)
-    base_pred, _ = _sweep(case, base.settings, base.name, plan, resolution, jobs, replicates)
+    base_pred, _ = run(base.settings, base.name, plan_of(meas))
     pts = []
     for r in meas.itertuples():
         if (r.mixture, r.observable) in base_pred:
@@ -163,101 +238,21 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     points = pd.DataFrame(pts)
     if points.empty:
         raise InputError(f"model {base.name} has no finished run at the measured points", field="--model")
-    w = 1.0 / points.sigma.to_numpy()
-    rw = points.residual.to_numpy() * w
-    chi2 = float(np.mean(rw**2))
     # every candidate's response first; then all are judged on the points where every one of
     # them gave a number (a run that failed or did not settle leaves its point out for all, so
     # no candidate looks better for having fewer points)
-    raw, runs_failed, probes, nows, switch_notes = {}, {}, {}, {}, []
-    measured = list(zip(points.mixture, points.observable))
+    responses, notes = [], []
     for n in names:
-        eff = EFFECTS[n]
-        pname = eff.parameters[0].name
-        settings, probe = probe_settings(base, eff)
-        pred, res = _sweep(case, settings, f"{base.name}+{n}", plan, resolution, jobs, replicates)
-        runs_failed[n] = sum(not s.ok for s in res.runs)
-        ref_pred = base_pred
-        now = nows[n] = eff.reference[pname] if eff.reference else eff.current_value(base.settings, pname)
-        if eff.reference:
-            # the response is the effect's strength alone: measured from the effect at no strength
-            ref_settings = eff.apply(base.settings, eff.validate(eff.reference))
-            ref_pred, ref_res = _sweep(case, ref_settings, f"{base.name}+{n}-zero", plan, resolution, jobs,
-                                       replicates)
-            runs_failed[n] += sum(not s.ok for s in ref_res.runs)
-            shift = []
-            for o in sorted(set(meas.observable)):
-                d = [ref_pred[k][0] - base_pred[k][0] for k in base_pred if k[1] == o and k in ref_pred]
-                if d:
-                    shift.append(f"{o} by {_shown(o, float(np.mean(d)))} on average ({len(d)} points)")
-            switch_notes.append(f"{n} at zero strength is not the model: switching it on moves "
-                                f"{', '.join(shift) or 'nothing measured'}; its response is measured from there")
-        # response per unit of the parameter at each point, each from the strongest probe that gave a
-        # number there: a probe that arches the funnel (no flow) is weakened for those points only
-        strength = {k: probe[pname] for k in pred}
-        missing = [k for k in measured if k in ref_pred and k not in pred]
-        for attempt in range(1, WEAKER_PROBES + 1):
-            if not missing or not eff.can_weaken():
-                break
-            weaker = now + (probe[pname] - now) * WEAKER_FACTOR**attempt
-            wset = eff.apply(base.settings, eff.validate({**probe, pname: weaker}))
-            wplan = plan_of(pd.DataFrame([{"mixture": m, "observable": o} for m, o in missing]))
-            wpred, wres = _sweep(case, wset, f"{base.name}+{n}+weak{attempt}", wplan, resolution, jobs, replicates)
-            runs_failed[n] += sum(not s.ok for s in wres.runs)
-            for k in missing:
-                if k in wpred:
-                    pred[k], strength[k] = wpred[k], weaker
-            notes_weak = [f"{m} {o}" for m, o in missing if (m, o) in wpred]
-            if notes_weak:
-                switch_notes.append(f"{n}: the probe gave no number at {', '.join(notes_weak)}; measured there at "
-                                    f"{pname} = {weaker:.3g} {eff.parameters[0].unit}")
-            missing = [k for k in missing if k not in wpred]
-
-        def per_unit(key):
-            if key not in pred or key not in ref_pred or strength[key] == now:
-                return math.nan
-            return (pred[key][0] - ref_pred[key][0]) / (strength[key] - now)
-
-        span = probe[pname] - now  # responses are reported per probe strength (per-unit x span)
-        raw[n] = (np.array([per_unit((p.mixture, p.observable)) * span for p in points.itertuples()]),
-                  {o: np.array([per_unit((m, o)) * span for m in mixtures]) for o in DEM_OBSERVABLES})
-        probes[n] = probe
-    common = np.all([np.isfinite(raw[n][0]) for n in names], axis=0) if names else np.ones(len(points), bool)
-    notes = list(switch_notes)
+        resp, more = measure_response(EFFECTS[n], base, points, base_pred, mixtures, run,
+                                      sorted(set(meas.observable)))
+        responses.append(resp)
+        notes += more
+    labels = [f"{m} {o}" for m, o in zip(points.mixture, points.observable)]
+    ranking, chi2, common, weighted = rank(points.residual.to_numpy(), points.sigma.to_numpy(), labels, responses)
     if not common.all():
-        left = [f"{points.mixture.iloc[i]} {points.observable.iloc[i]}" for i in np.where(~common)[0]]
-        notes.append(f"left out (a candidate gave no number there): {', '.join(left)}")
-    rw_c = rw[common]
-    chi2 = float(np.mean(rw_c**2)) if common.any() else chi2
-    ranking = []
-    responses = {}
-    for n in names:
-        eff = EFFECTS[n]
-        R, full = raw[n]
-        Rw = R[common] * w[common]
-        responses[n] = (Rw, full)
-        denom = float(Rw @ Rw)
-        a = max(0.0, float(Rw @ rw_c) / denom) if denom > 0 else 0.0
-        (pname, pval), = probes[n].items() if len(probes[n]) == 1 else [next(iter(probes[n].items()))]
-        p = eff.parameter(pname)
-        now = nows[n]
-        implied = now + a * (pval - now)
-        # an effect can explain only what it does inside its physical range: the fit is capped there
-        edge = p.hi if pval >= now else p.lo
-        a_max = (edge - now) / (pval - now) if pval != now else 0.0
-        a_used = min(a, max(a_max, 0.0))
-        tot = float(np.sum(rw_c**2))
-        explained = 1.0 - float(np.sum((rw_c - a_used * Rw) ** 2)) / tot if tot > 0 else 0.0
-        contrib = a_used * Rw * rw_c
-        idx = np.where(common)[0]
-        order = np.argsort(-contrib)
-        evidence = [f"{points.mixture.iloc[idx[i]]} {points.observable.iloc[idx[i]]}" for i in order[:3] if contrib[i] > 0]
-        ranking.append({"effect": n, "explained": max(0.0, explained), "scale": a, "parameter": pname,
-                        "unit": p.unit, "probe": pval, "implied": implied, "in_range": p.lo <= implied <= p.hi,
-                        "evidence": evidence, "failed_runs": runs_failed[n], "points_used": int(common.sum()),
-                        "moves": list(eff.moves)})
-    ranking.sort(key=lambda d: -d["explained"])
-    verdict, sentence, more = _verdict(ranking, responses, chi2, set(points.observable), base.name)
+        notes.append(f"left out (a candidate gave no number there): {', '.join(np.array(labels)[~common])}")
+    by_effect = {r.effect: (weighted[r.effect], r.by_observable) for r in responses}
+    verdict, sentence, more = _verdict(ranking, by_effect, chi2, set(points.observable), base.name)
     return Diagnosis(base.name, resolution, ranking, triage(case, points), sentence, chi2, points, verdict,
                      notes + more)
 

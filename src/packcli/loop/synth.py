@@ -10,11 +10,12 @@ import math
 
 import numpy as np
 
+from ..dem.experiments import EXPERIMENTS, MEASURED_BY
 from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
 
 TRUTH_SEED_OFFSET = 1000
-EXPERIMENT_OF = {"bulk_pf": "tap", "tap_pf": "tap", "repose_deg": "repose"}
+SYNTHESISED = ("bulk_pf", "tap_pf", "repose_deg")  # the measured observables synth can make
 
 
 def parse_noise(items) -> dict[str, float]:
@@ -44,10 +45,10 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
     from ..dem.sweep import run_sweep
 
     for o in observables:
-        if o not in EXPERIMENT_OF:
-            raise InputError(f"synth makes {', '.join(EXPERIMENT_OF)}, not {o!r}", field="--observables")
+        if o not in SYNTHESISED:
+            raise InputError(f"synth makes {', '.join(SYNTHESISED)}, not {o!r}", field="--observables")
     m = load_model(case, truth)
-    experiments = sorted({EXPERIMENT_OF[o] for o in observables}, key=["tap", "repose"].index)
+    experiments = sorted({MEASURED_BY[o] for o in observables}, key=list(EXPERIMENTS).index)
     res = run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
                     settings=m.settings, model=f"truth-{m.name}", seed_offset=TRUTH_SEED_OFFSET + 10 * seed)
     rng = np.random.default_rng(seed)
@@ -55,7 +56,7 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
     rows = []
     for mix in case.mixtures:
         for obs in observables:
-            sel = table[(table.mixture == mix) & (table.observable == obs) & (table.experiment == EXPERIMENT_OF[obs])]
+            sel = table[(table.mixture == mix) & (table.observable == obs) & (table.experiment == MEASURED_BY[obs])]
             if sel.empty:
                 continue
             v = float(sel.value.iloc[0])
@@ -63,7 +64,7 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
                 rows.append((mix, obs, v + rng.normal(0.0, noise[obs]) if noise[obs] > 0 else v, noise[obs]))
             elif obs == "repose_deg":
                 runs = [st for r, st in zip(res.planned, res.runs)
-                        if r.meta["mixture"] == mix and r.meta["experiment"] == "repose"]
+                        if r.meta["mixture"] == mix and r.meta["experiment"] == MEASURED_BY[obs]]
                 if runs and all(st.failure == "no_flow" for st in runs):
                     rows.append((mix, obs, "no_flow", noise[obs]))
     if not rows:

@@ -13,7 +13,7 @@ from .base import predictions
 
 
 @dataclass
-class DemModel:
+class DemResults:
     resolution: str = "default"
     model: str = "baseline"
     pf: str = "bulk"
@@ -27,6 +27,7 @@ class DemModel:
         return "dem" + (":" + ",".join(parts) if parts else "")
 
     def predict(self, case):
+        from ..dem.experiments import EXPERIMENTS, MEASURED_BY
         from ..dem.models import check_model_name
         from ..dem.sweep import read_table, sweep_dir
 
@@ -41,8 +42,8 @@ class DemModel:
         recs = []
         for obs, col in want.items():
             rows = df[(df.observable == col) & df.value.notna()]
-            # a tap run also measures bulk_pf; prefer the fill experiment's where both exist
-            rows = rows.sort_values("experiment", key=lambda s: s.map({"fill": 0, "tap": 1, "repose": 2}))
+            # a tap run also measures bulk_pf; prefer the experiment listed first (fill) where both exist
+            rows = rows.sort_values("experiment", key=lambda s: s.map(list(EXPERIMENTS).index), kind="stable")
             for r in rows.drop_duplicates("mixture").itertuples():
                 recs.append(dict(mixture=r.mixture, observable=obs, value=float(r.value), sem=r.sem, n_runs=int(r.n),
                                  note=f"{int(r.n)} run(s)" + (f", {int(r.n_failed)} failed" if r.n_failed else "")))
@@ -50,7 +51,7 @@ class DemModel:
         runs_path = path.parent / "runs.csv"
         if runs_path.exists():
             runs = read_table(runs_path)
-            rep = runs[runs.experiment == "repose"]
+            rep = runs[runs.experiment == MEASURED_BY["repose_deg"]]
             for mix, g in rep.groupby("mixture"):
                 if len(g) and (g.failure.astype(object).fillna("") == "no_flow").all():
                     recs.append(dict(mixture=mix, observable="repose_deg", value=float("nan"), outcome="no_flow",

@@ -18,7 +18,7 @@ import re
 
 from ..errors import InputError
 from .cpm import CPMModel
-from .dem import DemModel
+from .dem import DemResults
 from .desmond import DesmondModel
 from .lpm import LPMModel
 from .tabulated import TableModel
@@ -27,7 +27,7 @@ from .wall import WallCorrected
 _KEY = re.compile(r"^[A-Za-z_]+$")
 _VALUE = re.compile(r"^[A-Za-z0-9_./+-]+$")
 
-MODELS = {"desmond": DesmondModel, "lpm": LPMModel, "cpm": CPMModel, "dem": DemModel}
+MODELS = {"desmond": DesmondModel, "lpm": LPMModel, "cpm": CPMModel, "dem": DemResults}
 
 
 def model_names() -> list[str]:

@@ -19,8 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import ndtri
 
-from ..errors import InputError
-
 BASES = ("volume", "number")
 MAX_SIGMA = 3.0  # sigma of ln D; D90/D10 = 2200. Real powders: 0.1-1.5
 MAX_SIZE_UM = 1e5  # 100 mm
@@ -131,7 +129,7 @@ class Tabulated:
             return np.ones_like(a)
         return (b**k - a**k) / (k * L)
 
-    def number_weights_and_moment(self, k: int) -> float:
+    def number_moment(self, k: int) -> float:
         a, b, f = self._arrays()
         if self.basis == "number":
             return float(np.sum(f * self._bin_power_integral(a, b, k)))
@@ -140,8 +138,6 @@ class Tabulated:
         den = np.sum(f * self._bin_power_integral(a, b, -3))
         return float(num / den)
 
-    def number_moment(self, k: int) -> float:
-        return self.number_weights_and_moment(k)
 
     def d_value(self, p: float, basis: str = "volume") -> float:
         a, b, f = self._arrays()
@@ -240,56 +236,6 @@ def lognormal_polydispersity(sigma: float) -> float:
 def lognormal_skewness(sigma: float) -> float:
     """Skewness of a log-normal: (exp(sigma^2) + 2) sqrt(exp(sigma^2) - 1)."""
     return (math.exp(sigma**2) + 2.0) * lognormal_polydispersity(sigma)
-
-
-def psd_from_spec(spec: dict, *, file: str, field: str, base_dir=None):
-    """Build a PSD from a validated case-file table (see docs/case-format.md)."""
-    from ..case.validate import get_choice, get_positive, get_str
-
-    kind = get_choice(spec, "kind", ("d-values", "lognormal", "monodisperse", "table"), file=file, field=field)
-
-    def size(key):
-        d = get_positive(spec, key, file=file, field=field)
-        if d > MAX_SIZE_UM:
-            raise InputError(f"{d:g} um is not a powder particle (limit {MAX_SIZE_UM:g} um)", file=file,
-                             field=f"{field}.{key}")
-        return d
-
-    def check_sigma(sig, where):
-        if sig > MAX_SIGMA:
-            raise InputError(f"sigma of ln D = {sig:.3g} is wider than any powder (limit {MAX_SIGMA:g}: "
-                             f"D90/D10 = {math.exp(2 * 1.2816 * MAX_SIGMA):.0f})", file=file, field=where)
-        return sig
-
-    if kind == "monodisperse":
-        return Monodisperse(size("diameter_um")), None
-    basis = get_choice(spec, "basis", BASES, file=file, field=field, default="volume")
-    if kind == "lognormal":
-        return LogNormal(size("median_um"), check_sigma(get_positive(spec, "sigma", file=file, field=field),
-                                                         f"{field}.sigma"), basis), None
-    if kind == "d-values":
-        keys = [k for k in spec if k.startswith("d") and k.endswith("_um") and k[1:-3].isdigit()]
-        if len(keys) < 2:
-            raise InputError("needs at least two D-values such as d10_um, d50_um, d90_um", file=file, field=field)
-        dv = {}
-        for k in sorted(keys, key=lambda s: int(s[1:-3])):
-            pct = int(k[1:-3])
-            if not 0 < pct < 100:
-                raise InputError(f"percentile must be between 0 and 100 (got {pct})", file=file, field=f"{field}.{k}")
-            dv[pct / 100.0] = size(k)
-        items = sorted(dv.items())
-        for (p1, d1), (p2, d2) in zip(items, items[1:]):
-            if d2 <= d1:
-                raise InputError(f"D{round(p1*100)} ({d1:g}) must be smaller than D{round(p2*100)} ({d2:g})",
-                                 file=file, field=f"{field}.d{round(p1*100)}_um")
-        fit = fit_lognormal(dv, basis)
-        check_sigma(fit.psd.sigma, field)
-        return fit.psd, fit
-    # kind == "table": a CSV with columns size_um and cumulative (undersize, on basis)
-    from ..case.tables import read_psd_table
-
-    path = get_str(spec, "file", file=file, field=field)
-    return read_psd_table(path, basis, base_dir=base_dir, file=file, field=f"{field}.file"), None
 
 
 def characteristic_diameter(psd, fit=None) -> float:

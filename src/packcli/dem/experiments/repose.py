@@ -23,10 +23,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.checks import REPOSE_RANGE, check_inside, check_population, check_value
-from ..analysis.repose import angle_of_repose
-from ..errors import CalculationFailed
-from ..io.liggghts_dump import inserted_count
+from ...analysis.checks import REPOSE_RANGE, check_inside, check_population, check_value
+from ...analysis.repose import angle_of_repose
+from ...constants import GRAVITY
+from ...errors import CalculationFailed
+from ...io.liggghts_dump import inserted_count
+from .base import (
+    INSERT_VOLUME_FRACTION,
+    Experiment,
+    Layout,
+    read_frames,
+    rendered_radii,
+)
 
 DEFAULTS = {"orifice_diameters": 8.0, "plate_diameters": 24.0, "tip_height_diameters": 10.0,
             "funnel_height_diameters": 10.0}
@@ -45,7 +53,17 @@ class NoFlow(CalculationFailed):
         self.result = result
 
 
-def funnel_geometry(case, s, d_max):
+class NoHeap(NoFlow):
+    """The powder ran off the plate: no heap to measure (an outcome too)."""
+
+    failure = "no_heap"
+
+
+REPOSE_GEOMETRY = (("tip_z_m", 1e-9, 1e3), ("plate_radius_m", 1e-9, 100), ("orifice_diameter_m", 1e-9, 100),
+                   ("box_xy_m", 1e-9, 1e3), ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3))
+
+
+def funnel_layout(case, s, d_max, density) -> Layout:
     rep = {**DEFAULTS, **(s.repose or {})}
     half = math.radians(case.experiments.get("repose", {}).get("cone_angle_deg", 30.0))
     r_o = 0.5 * rep["orifice_diameters"] * d_max
@@ -57,8 +75,6 @@ def funnel_geometry(case, s, d_max):
     v_heap = math.pi / 3 * R_p**3 * math.tan(math.radians(HEAP_ANGLE_GUESS)) * 0.6
     v_solid = POUR_EXCESS * v_heap
     r_ins = r_top - 1.0 * d_max
-    from .setup import INSERT_VOLUME_FRACTION
-
     h_ins = v_solid / (INSERT_VOLUME_FRACTION * math.pi * r_ins * r_ins)
     z_ins = z_top + 0.5 * d_max
     box_xy = max(R_p, r_top) + 2 * d_max
@@ -66,15 +82,15 @@ def funnel_geometry(case, s, d_max):
                     funnel_top_radius_m=r_top, cone_half_angle_deg=math.degrees(half), plate_radius_m=R_p,
                     plate_diameter_m=2 * R_p, insert_radius_m=r_ins, insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins,
                     box_xy_m=box_xy, box_z_lo_m=-1.0 * d_max, box_z_hi_m=z_ins + h_ins + 2 * d_max,
-                    solid_volume_m3=v_solid, solid_mass_kg=v_solid * case.true_density * 1000.0)
-    v_max = math.sqrt(2 * 9.81 * (z_ins + h_ins))
+                    solid_volume_m3=v_solid, solid_mass_kg=v_solid * density)
+    v_max = math.sqrt(2 * GRAVITY * (z_ins + h_ins))
     # time to pour: the fall plus the discharge time from Beverloo's law,
     # W = C rho_b sqrt(g) (D - k d)^2.5 with C = 0.58, k = 1.4 (Beverloo et al., Chem. Eng. Sci. 15,
     # 260 (1961)); the settle cap is three times that
-    rho_b = 0.6 * case.true_density * 1000.0
-    w = 0.58 * rho_b * math.sqrt(9.81) * max(2 * r_o - 1.4 * d_max, 0.5 * d_max) ** 2.5
-    fall_time = math.sqrt(2 * (z_ins + h_ins) / 9.81) + geometry["solid_mass_kg"] / w
-    return geometry, v_max, v_solid, fall_time
+    rho_b = 0.6 * density
+    w = 0.58 * rho_b * math.sqrt(GRAVITY) * max(2 * r_o - 1.4 * d_max, 0.5 * d_max) ** 2.5
+    fall_time = math.sqrt(2 * (z_ins + h_ins) / GRAVITY) + geometry["solid_mass_kg"] / w
+    return Layout(geometry, {}, v_max, v_solid, fall_time)
 
 
 def _frustum_triangles(r_bottom, r_top, z_bottom, z_top, n=48):
@@ -118,8 +134,6 @@ def funnel_stl(setup) -> dict[str, bytes]:
 
 
 def read_repose(folder: Path, meta: dict) -> dict:
-    from .experiments import read_frames, rendered_radii
-
     g = meta["geometry"]
     where = str(Path(folder) / "heap.dump")
     frame = read_frames(folder, meta, "heap.dump")[-1]
@@ -142,9 +156,32 @@ def read_repose(folder: Path, meta: dict) -> dict:
     result.update(res)
     d_max = 2.0 * float(r.max()) if len(r) else 0.0
     if not math.isfinite(res["repose_deg"]) or res.get("heap_height", 0.0) < 2.0 * d_max:
-        err = NoFlow("no heap on the plate: the powder ran off it (spheres without rolling resistance or "
+        raise NoHeap("no heap on the plate: the powder ran off it (spheres without rolling resistance or "
                      "cohesion cannot hold a heap)", result)
-        err.failure = "no_heap"
-        raise err
     check_value("angle of repose", res["repose_deg"], *REPOSE_RANGE, where)
     return result
+
+
+class Repose(Experiment):
+    def layout(self, case, settings, d_max, density):
+        return funnel_layout(case, settings, d_max, density)
+
+    def meshes(self, setup):
+        return funnel_stl(setup)
+
+    def stages(self, protocol):
+        return ["heap"]
+
+    def default_mixtures(self, case):
+        """Where an angle was measured (the pure powders in the paper): a fines-rich funnel is the
+        dearest run there is."""
+        m = case.measurements
+        labs = set(m[m.observable == "repose_deg"].mixture) if len(m) else set()
+        return [lab for lab in case.mixtures if lab in labs] or list(case.mixtures)
+
+    def read_results(self, folder, meta):
+        return read_repose(folder, meta)
+
+
+REPOSE = Repose(name="repose", template="repose_funnel.lmp.j2", observables=("repose_deg",),
+                result_columns=("repose_deg",), lost_atoms="ignore", geometry_keys=REPOSE_GEOMETRY)

@@ -25,8 +25,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-from ..case import validate as v
 from ..errors import InputError
+from . import validate as v
 
 
 @dataclass(frozen=True)

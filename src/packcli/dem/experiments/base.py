@@ -1,0 +1,102 @@
+"""What an experiment is (ASE's calculator template: write the inputs, run the stages, read the
+results): its deck template, its geometry in units of the largest particle, its meshes, its
+settle stages, the observables its runs yield, how lost atoms are treated, what meta.json must
+hold for it, and how its dumps become numbers. One module per experiment (fill.py, tap.py,
+repose.py) and one registry line in __init__.py; the core asks the experiment and names none.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ...errors import InputError, excerpt
+from ...io.liggghts_dump import read_dump
+
+# particles are created at this solid fraction in the insertion region, then poured
+INSERT_VOLUME_FRACTION = 0.35
+# expected poured packing used only to size the insertion (the result is measured, not assumed)
+PF_GUESS = 0.6
+ROW_BYTES = 200  # a dump row (id type x y z radius at 9 digits) is under 80 bytes
+
+
+@dataclass
+class Layout:
+    """An experiment's geometry and protocol for one run, and what sizing the run needs."""
+
+    geometry: dict
+    protocol: dict
+    v_max: float  # the highest impact speed (m/s): the Hertz time limit of the time step
+    solid_volume: float  # m3 of particles to insert
+    fall_time: float  # s: how long the pour takes; the settle cap is at least three times it
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    template: str  # templates/<template>: the deck
+    observables: tuple  # what compare can take from its runs
+    result_columns: tuple  # what its results table holds per mixture (observables and companions)
+    lost_atoms: str = "error"  # thermo_modify lost: a particle leaving the box ends the run, or is removed
+    geometry_keys: tuple = field(default_factory=tuple)  # (key, low, high) meta.json must hold
+
+    def layout(self, case, settings, d_max: float, density: float) -> Layout:
+        raise NotImplementedError
+
+    def boundary(self, geometry: dict) -> str:
+        return "f f f"
+
+    def meshes(self, setup) -> dict[str, bytes]:
+        """STL files the deck loads (name -> bytes)."""
+        return {}
+
+    def stages(self, protocol: dict) -> list[str]:
+        """The settle stages of a run, in the order the deck prints them."""
+        raise NotImplementedError
+
+    def default_mixtures(self, case) -> list[str]:
+        return list(case.mixtures)
+
+    def check_meta(self, meta: dict, file: str):
+        """What meta.json must hold beyond the geometry keys."""
+
+    def read_results(self, folder: Path, meta: dict) -> dict:
+        raise NotImplementedError
+
+
+def dump_cap(meta: dict, frames: int) -> int:
+    """Bytes of dump text a run can write: ``frames`` frames of at most four times the particles
+    it was sized for (the insertion lands near the estimate)."""
+    return frames * ((4 * int(meta["estimated_particles"]) + 1000) * ROW_BYTES + 4096)
+
+
+def read_frames(folder: Path, meta: dict, name: str, frames: int = 1) -> list:
+    return read_dump(Path(folder) / name, cap=dump_cap(meta, frames))
+
+
+def rendered_radii(meta) -> list[float]:
+    return [0.5 * c["diameter_m"] for c in meta["classes"]]
+
+
+def insertion_too_small(volume: float, case, settings):
+    """LIGGGHTS 3.8 refuses an insertion region under 1e-10 m3 (Region::volume_mc)."""
+    if volume < 2e-10:
+        raise InputError(f"the insertion region ({volume:.2g} m3) is below LIGGGHTS' floor of 1e-10 m3: raise "
+                         f"dem.size_scale (now {settings.size_scale:g})", file=str(case.file), field="dem.size_scale")
+
+
+def meta_number(d: dict, key: str, lo, hi, whole: bool, *, file, field: str):
+    """A number meta.json must hold, in lo..hi (a whole number where ``whole``)."""
+    where = f"{field}.{key}" if field else key
+    if key not in d:
+        raise InputError("missing", file=file, field=where)
+    x = d[key]
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+        raise InputError(f"must be a finite number (got {excerpt(x) if isinstance(x, str) else type(x).__name__})",
+                         file=file, field=where)
+    if not lo <= x <= hi:
+        raise InputError(f"{x:g} is outside {lo:g}..{hi:g}", file=file, field=where)
+    if whole and x != int(x):
+        raise InputError(f"must be a whole number (got {x:g})", file=file, field=where)
+    return x

@@ -1,0 +1,118 @@
+"""The cylinder fill (bulk density): particles poured into a container — a cylinder of primitive
+walls, or a side-periodic cell (a floor, no side walls: a bed as wide as a real cylinder is to
+its particles) — settle; the bulk packing fraction is read off the bed, top layer trimmed
+(packcli.analysis.packing). Geometry in units of the largest particle (``[dem.fill]``)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from ...analysis.checks import PF_RANGE, check_inside, check_population, check_value
+from ...analysis.packing import Container, bulk_packing_fraction, core_packing_fraction
+from ...constants import GRAVITY
+from ...io.liggghts_dump import inserted_count
+from .base import (
+    INSERT_VOLUME_FRACTION,
+    PF_GUESS,
+    Experiment,
+    Layout,
+    insertion_too_small,
+    read_frames,
+    rendered_radii,
+)
+
+BED_GEOMETRY = (("container_radius_m", 1e-9, 100), ("half_side_m", 1e-9, 100), ("lid_z_m", 1e-9, 1e3),
+                ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3))
+
+
+def bed_layout(case, s, d_max: float, density: float, taps: int) -> Layout:
+    R = 0.5 * s.container_diameters * d_max
+    H = s.bed_height_diameters * d_max
+    periodic = s.container == "periodic"
+    # periodic: a square cell of side container_diameters x d_max, no side walls
+    area = (2 * R) ** 2 if periodic else math.pi * R * R
+    v_solid = area * H * PF_GUESS
+    r_ins = R - 0.6 * d_max
+    ins_area = area if periodic else math.pi * r_ins * r_ins
+    h_ins = v_solid / (INSERT_VOLUME_FRACTION * ins_area)
+    z_ins = 0.5 * d_max
+    lid = z_ins + h_ins + d_max
+    insertion_too_small(ins_area * h_ins, case, s)
+    geometry = dict(container=s.container, container_radius_m=R, container_diameter_m=2 * R, bed_height_m=H,
+                    insert_radius_m=r_ins, half_side_m=R,
+                    insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins, box_xy_m=R if periodic else R + 0.5 * d_max,
+                    box_z_lo_m=-2.0 * d_max, box_z_hi_m=lid + d_max, lid_z_m=lid, solid_volume_m3=v_solid,
+                    solid_mass_kg=v_solid * density)
+    v_pour = math.sqrt(2 * GRAVITY * (z_ins + h_ins))
+    v_tap = math.sqrt(2 * GRAVITY * s.tap_height_mm * 1e-3)
+    protocol = dict(taps=taps, tap_height_m=s.tap_height_mm * 1e-3, tap_impact_velocity=v_tap)
+    return Layout(geometry, protocol, max(v_pour, v_tap if taps else 0.0), v_solid,
+                  math.sqrt(2 * (z_ins + h_ins) / GRAVITY))
+
+
+def container(meta) -> Container:
+    g = meta["geometry"]
+    if g.get("container") == "periodic":
+        h = g["half_side_m"]
+        return Container("periodic", xlo=-h, xhi=h, ylo=-h, yhi=h, floor=0.0)
+    return Container("cylinder", radius=g["container_radius_m"], floor=0.0)
+
+
+def check_bed(frame, meta, inserted: int, where: str):
+    """A fill or tap bed: every particle inserted is there once, with a rendered radius, inside
+    the container (lost atoms end a fill or tap run, so the count is exact)."""
+    g = meta["geometry"]
+    x, y, z, r = frame.spheres()
+    check_population(frame.col("id"), r, radii=rendered_radii(meta), expected=inserted, exact=True, where=where)
+    periodic = g.get("container") == "periodic"
+    check_inside(x, y, z, r, kind="periodic" if periodic else "cylinder",
+                 half_width=g["half_side_m"] if periodic else g["container_radius_m"], floor=0.0,
+                 top=g["lid_z_m"], where=where)
+
+
+def packing(frame, box: Container, where):
+    x, y, z, r = frame.spheres()
+    bulk = bulk_packing_fraction(x, y, z, r, box)
+    core = core_packing_fraction(x, y, z, r, box, bed_height=bulk["bed_height"])
+    check_value("bulk PF", bulk["pf"], *PF_RANGE, where)
+    check_value("PF of the whole bed", bulk["pf_total"], *PF_RANGE, where)
+    if core["pf"] == core["pf"]:  # no core window in a small bed is "no value", not a failure
+        check_value("core PF", core["pf"], *PF_RANGE, where)
+    return bulk, core
+
+
+def read_fill(folder: Path, meta: dict) -> dict:
+    inserted = inserted_count(folder)
+    frame = read_frames(folder, meta, "fill.dump")[-1]
+    where = f"{Path(folder) / 'fill.dump'}"
+    check_bed(frame, meta, inserted, where)
+    bulk, core = packing(frame, container(meta), where)
+    return {"bulk_pf": bulk["pf"], "bulk_total_pf": bulk["pf_total"], "bulk_core_pf": core["pf"],
+            "bulk_core_pf_sem": core["sem"],
+            "bed_height_m": bulk["bed_height"], "particles": bulk["n"],
+            "bed_height_diameters": bulk["bed_height"] / max(cl["diameter_m"] for cl in meta["classes"])}
+
+
+class Fill(Experiment):
+    def layout(self, case, settings, d_max, density):
+        return bed_layout(case, settings, d_max, density, taps=0)
+
+    def boundary(self, geometry):
+        return "p p f" if geometry.get("container") == "periodic" else "f f f"
+
+    def stages(self, protocol):
+        return ["fill"]
+
+    def check_meta(self, meta, file):
+        from ...errors import InputError
+
+        if meta["geometry"].get("container") not in ("cylinder", "periodic"):
+            raise InputError("must be cylinder or periodic", file=file, field="geometry.container")
+
+    def read_results(self, folder, meta):
+        return read_fill(folder, meta)
+
+
+FILL = Fill(name="fill", template="cylinder_fill.lmp.j2", observables=("bulk_pf",),
+            result_columns=("bulk_pf", "bulk_core_pf"), geometry_keys=BED_GEOMETRY)

@@ -1,0 +1,52 @@
+"""The loop's one way to ask the DEM: a model's settings and a plan (experiment -> mixtures) in,
+predictions out — ``(mixture, observable) -> (mean, standard error over replicates)`` — from
+real sweeps (cached like every run). diagnose and calibrate build on this and nothing else; a
+test may stand in for it with arithmetic."""
+
+from __future__ import annotations
+
+from ..dem.experiments import EXPERIMENTS, MEASURED_BY
+
+
+class Runs:
+    """The runs behind a prediction: all of them, and those that gave no number."""
+
+    def __init__(self, results):
+        self.runs = [st for r in results for st in r.runs]
+        self.failed = [st for r in results for st in r.failed]
+
+
+def plan_of(points_or_meas) -> dict:
+    """experiment -> the mixtures where one of its observables was measured (a repose run only
+    where an angle was measured: the funnel of a fines-rich mixture is the dearest run there is)."""
+    out: dict = {}
+    for r in points_or_meas.itertuples():
+        exp = MEASURED_BY[r.observable]
+        out.setdefault(exp, [])
+        if r.mixture not in out[exp]:
+            out[exp].append(r.mixture)
+    return out
+
+
+def predictions_of(results) -> dict:
+    """(mixture, observable) -> (value, sem) from a sweep's results table, each observable from
+    the experiment that measures it (MEASURED_BY); a mean without a number is no prediction."""
+    out = {}
+    for r in results.itertuples():
+        if r.experiment == MEASURED_BY.get(r.observable) and r.value == r.value:
+            out[(r.mixture, r.observable)] = (float(r.value), 0.0 if r.sem != r.sem else float(r.sem))
+    return out
+
+
+def predict(case, settings, name: str, plan: dict, *, resolution: str, jobs: int, replicates) -> tuple[dict, Runs]:
+    """Run (or find cached) the model ``settings`` under ``name`` for the plan; (predictions, runs)."""
+    from ..dem.sweep import run_sweep
+
+    order = list(case.mixtures)
+    pred, results = {}, []
+    for exp in sorted(plan, key=list(EXPERIMENTS).index):
+        res = run_sweep(case, [exp], sorted(plan[exp], key=order.index), resolution=resolution, jobs=jobs,
+                        settings=settings, model=name, replicates=replicates)
+        pred.update(predictions_of(res.results[res.results.experiment == exp]))
+        results.append(res)
+    return pred, Runs(results)
