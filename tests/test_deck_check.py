@@ -1,31 +1,18 @@
 """The deck's command check: every deck packcli renders passes it, every command on the allow-list
 is one packcli's decks use, and what a hostile deck could make LIGGGHTS do is refused line by line."""
 
-import glob
-from pathlib import Path
-
 import pytest
 
-from packcli.case.loader import load_case
 from packcli.dem.deck_check import COMMANDS, DeckRefused, check_deck, words
-from packcli.dem.models import load_model
-from packcli.dem.render import render
-from packcli.dem.setup import build_setup
-
-from conftest import DEM_CASE, PAPER_CASE
 
 
 def _rendered_decks():
-    for case_dir in (DEM_CASE, PAPER_CASE):
-        case = load_case(case_dir)
-        names = ["baseline"] + [Path(p).stem for p in glob.glob(str(case_dir / "models" / "*.toml"))]
-        for name in names:
-            settings = load_model(case, name).settings
-            for exp in ("fill", "tap", "repose"):
-                for mix in (list(case.mixtures)[0], list(case.mixtures)[-1]):
-                    for mpi in (1, 2):
-                        setup = build_setup(case, mix, exp, resolution="quick", settings=settings, mpi=mpi)
-                        yield render(setup, "3.8.0").files["in.deck"].decode()
+    """The golden set: both cases, every experiment, the baseline, the case's model files and
+    every effect at its probe (tests/golden_decks.py)."""
+    from golden_decks import decks
+
+    for data in decks().values():
+        yield data.decode()
 
 
 def test_every_rendered_deck_passes_and_uses_every_allowed_command():
@@ -38,7 +25,7 @@ def test_every_rendered_deck_passes_and_uses_every_allowed_command():
             ws = words(line, where="")
             if ws:
                 used.add(ws[0])
-    assert n >= 24
+    assert n >= 70
     assert used == COMMANDS  # the allow-list is exactly what the templates use
 
 

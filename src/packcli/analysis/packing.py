@@ -85,7 +85,7 @@ def surface_height(x, y, z, r, container: Container, cell: float) -> tuple[float
 
 
 def bulk_packing_fraction(x, y, z, r, container: Container, *, cell: float | None = None,
-                          trim_diameters: float = 1.0) -> dict:
+                          trim_diameters: float = 1.0, weights=None) -> dict:
     """Packing fraction of the whole bed cross-section.
 
     ``pf_total`` is the literal definition: total sphere volume / (area x bed height), with the
@@ -95,7 +95,8 @@ def bulk_packing_fraction(x, y, z, r, container: Container, *, cell: float | Non
     column; in a DEM bed a few diameters tall it is not (measured: tapping segregates the coarse
     particles upward, the surface roughens and pf_total *falls* with taps), so ``pf`` is the
     estimator of what a density measurement reads. Walls and floor are kept: they are in the
-    measurement too.
+    measurement too. ``weights``: each sphere's share of its particle's volume (the spheres of a
+    clump overlap: its union volume over their sum; None = whole spheres).
     """
     x, y, z, r = (np.asarray(a, float) for a in (x, y, z, r))
     if len(r) == 0:
@@ -104,10 +105,11 @@ def bulk_packing_fraction(x, y, z, r, container: Container, *, cell: float | Non
     cell = cell or d
     h, cells = surface_height(x, y, z, r, container, cell)
     height = h - container.floor
-    vol = sphere_volumes(r).sum()
+    w = np.ones_like(r) if weights is None else np.asarray(weights, float)
+    vol = (sphere_volumes(r) * w).sum()
     h_cut = height - trim_diameters * d
     if h_cut > d:
-        below = volume_in_window(x, y, z, r, container, container.floor, container.floor + h_cut).sum()
+        below = (volume_in_window(x, y, z, r, container, container.floor, container.floor + h_cut) * w).sum()
         pf = float(below / (container.area * h_cut))
     else:
         pf = float("nan")
@@ -210,7 +212,7 @@ def volume_in_window(x, y, z, r, window: Container, z_lo: float, z_hi: float) ->
 
 
 def core_packing_fraction(x, y, z, r, container: Container, *, margin_diameters: float = 2.0,
-                          bed_height: float | None = None, blocks: int = 4) -> dict:
+                          bed_height: float | None = None, blocks: int = 4, weights=None) -> dict:
     """Solid fraction of the interior window; standard error from ``blocks`` slabs in height."""
     x, y, z, r = (np.asarray(a, float) for a in (x, y, z, r))
     d = 2.0 * r.max()
@@ -226,10 +228,11 @@ def core_packing_fraction(x, y, z, r, container: Container, *, margin_diameters:
     if too_small or z_hi - z_lo < 2 * d:
         return {"pf": float("nan"), "sem": float("nan"), "window_volume": 0.0,
                 "note": f"bed too small for a core window {margin_diameters:g} largest diameters from every boundary"}
-    vol = volume_in_window(x, y, z, r, window, z_lo, z_hi).sum()
+    w = np.ones_like(r) if weights is None else np.asarray(weights, float)
+    vol = (volume_in_window(x, y, z, r, window, z_lo, z_hi) * w).sum()
     wv = window.area * (z_hi - z_lo)
     edges = np.linspace(z_lo, z_hi, blocks + 1)
-    per = np.array([volume_in_window(x, y, z, r, window, lo, hi).sum() / (window.area * (hi - lo))
+    per = np.array([(volume_in_window(x, y, z, r, window, lo, hi) * w).sum() / (window.area * (hi - lo))
                     for lo, hi in zip(edges[:-1], edges[1:])])
     sem = float(per.std(ddof=1) / math.sqrt(blocks)) if blocks > 1 else float("nan")
     return {"pf": float(vol / wv), "sem": sem, "window_volume": float(wv), "blocks": per.tolist()}

@@ -21,9 +21,10 @@ from ..errors import InputError, excerpt
 COMMANDS = {"atom_style", "atom_modify", "boundary", "newton", "communicate", "units", "processors", "region",
             "create_box", "neighbor", "neigh_modify", "fix", "unfix", "pair_style", "pair_coeff", "timestep",
             "compute", "variable", "thermo_style", "thermo", "thermo_modify", "run", "print", "if", "label", "jump",
-            "next", "write_dump", "velocity"}
+            "next", "write_dump", "velocity", "group"}
 FIX_STYLES = {"gravity", "nve/sphere", "check/timestep/gran", "wall/gran", "property/global", "mesh/surface",
-              "particletemplate/sphere", "particledistribution/discrete/massbased", "insert/pack"}
+              "particletemplate/sphere", "particledistribution/discrete/massbased", "insert/pack", "multisphere",
+              "particletemplate/multisphere"}
 COMPUTE_STYLES = {"erotate/sphere"}
 REGION_STYLES = {"block", "cylinder"}
 VARIABLE_STYLES = {"loop", "equal", "delete"}
@@ -106,6 +107,9 @@ def check_command(ws: list[str], where: str, depth: int = 0):
         if len(args) < 2 or args[1] not in VARIABLE_STYLES:
             raise DeckRefused(f"variable style {excerpt(args[1] if len(args) > 1 else '')} is not one packcli's "
                               "decks use (loop, equal)", field=where)
+    elif cmd == "group":
+        if len(args) < 3 or args[1] != "type" or not all(_NUMBER.match(a) for a in args[2:]):
+            raise DeckRefused("group takes atom types only here (group ID type 1 2 ...)", field=where)
     elif cmd == "run":
         if len(args) != 1 or not _NUMBER.match(args[0]):
             raise DeckRefused("run takes one step count here (no every/pre/post commands)", field=where)

@@ -23,7 +23,6 @@ from ..constants import GRAVITY
 from ..errors import PackcliError
 from ..fileio import dumps
 from .experiments import EXPERIMENTS
-from .experiments.base import INSERT_VOLUME_FRACTION
 from .setup import RunSetup
 
 # tokens our own code renders: model keywords, file names, identifiers (no spaces, quotes, ;, $, newlines)
@@ -88,6 +87,15 @@ def environment() -> jinja2.Environment:
     )
 
 
+def _clump_types(classes) -> list:
+    """LIGGGHTS' multisphere type of each class (consecutive from 1 over the clumps; None: a sphere)."""
+    out, k = [], 0
+    for c in classes:
+        k += bool(c.spheres)
+        out.append(k if c.spheres else None)
+    return out
+
+
 def content_digest(files: dict[str, bytes], liggghts_version: str) -> str:
     """sha256 of a run's input files (deck, meshes) and the LIGGGHTS version: names the run
     folder, and lets ``packcli run`` tell an edited deck from the one rendered."""
@@ -132,7 +140,9 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         pair_matrix=_pair_matrix(setup.n_types, setup.wall_type),
         primes=[_prime(i) for i in range(len(setup.classes))],
         seed_dist=_prime(2 * setup.seed, start=50_000_000), seed_ins=_prime(2 * setup.seed + 1, start=50_000_000),
-        insert_fraction=INSERT_VOLUME_FRACTION,
+        insert_fraction=setup.insert_volume_fraction,
+        clumps=any(c.spheres for c in setup.classes), clump_types=_clump_types(setup.classes),
+        sphere_types=sorted({c.atom_type for c in setup.classes if not c.spheres}),
         total_mass_fraction=sum(c.mass_fraction for c in setup.classes),
         ke_gate_per_particle=setup.settle_ke_ratio * setup.mean_particle_mass * GRAVITY * setup.mean_diameter,
     )
@@ -148,7 +158,8 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         "seed": setup.seed, "model": model_name, "effects": setup.effects, "contact_line": setup.contact_line,
         "liggghts_version": liggghts_version, "packcli_version": __version__,
         "classes": [dict(powder=c.powder, atom_type=c.atom_type, diameter_m=c.diameter_m,
-                         mass_fraction=c.mass_fraction) for c in setup.classes],
+                         mass_fraction=c.mass_fraction, atom_radius_m=c.atom_radius_m, spheres=len(c.spheres) or 1,
+                         volume_weight=c.volume_weight) for c in setup.classes],
         "contact": setup.contact, "dt": setup.dt, "timestep": setup.timestep, "geometry": setup.geometry,
         "protocol": setup.protocol, "estimated_particles": setup.estimated_particles,
         "chunk_steps": setup.chunk_steps, "max_chunks": setup.max_chunks, "mpi": setup.mpi,

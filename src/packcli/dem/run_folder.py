@@ -74,6 +74,9 @@ def check_meta(meta, file: str):
     for i, c in enumerate(classes):
         meta_number(c, "diameter_m", 1e-12, 10.0, False, file=file, field=f"classes[{i}]")
         meta_number(c, "mass_fraction", 0.0, 1.0, False, file=file, field=f"classes[{i}]")
+        for key, lo, hi in (("atom_radius_m", 1e-12, 5.0), ("volume_weight", 1e-3, 1.0)):
+            if key in c:
+                meta_number(c, key, lo, hi, False, file=file, field=f"classes[{i}]")
     for key in ("geometry", "protocol"):
         if not isinstance(meta.get(key), dict):
             raise InputError("must be a JSON object", file=file, field=key)

@@ -7,7 +7,7 @@ templates render; nothing is a string from the case.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from ..case.dem_table import RESOLUTIONS, DemSettings
 from ..constants import GRAVITY
@@ -24,12 +24,21 @@ PARTICLE_STEPS_PER_S = 4.5e6
 class ParticleClass:
     powder: str
     atom_type: int
-    diameter_m: float
+    diameter_m: float  # of the sphere of the same volume
     mass_fraction: float  # of the whole mixture
+    # a clump of overlapping spheres instead of one sphere (an effect's particle_shapes):
+    # ((x, y, z, r), ...) in m about its centre, and its union volume over the spheres' sum
+    spheres: tuple = ()
+    volume_weight: float = 1.0
 
     @property
     def radius_m(self) -> float:
         return 0.5 * self.diameter_m
+
+    @property
+    def atom_radius_m(self) -> float:
+        """The radius of the spheres LIGGGHTS simulates for this class (one size per clump)."""
+        return self.spheres[0][3] if self.spheres else self.radius_m
 
 
 def rayleigh_time(radius: float, density: float, E: float, nu: float) -> float:
@@ -108,6 +117,7 @@ class RunSetup:
     pairs: dict = field(default_factory=dict)
     fx: dict = field(default_factory=dict)
     fragments: list = field(default_factory=list)
+    insert_volume_fraction: float = 0.35
 
     def as_context(self) -> dict:
         return asdict(self)
@@ -146,7 +156,7 @@ def _mean_particle(classes, density):
 
 
 def _timestep(classes, density, contact, settings, v_max):
-    r_min = min(c.radius_m for c in classes)
+    r_min = min(c.atom_radius_m for c in classes)
     E, nu = contact.youngs_modulus_pa, contact.poisson_ratio
     t_r = rayleigh_time(r_min, density, E, nu)
     t_h = hertz_time(r_min, density, E, nu, v_max)
@@ -186,8 +196,16 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     s = (settings or case.dem).resolved(res)
     density = case.true_density * 1000.0  # g/cm3 -> kg/m3
     classes = particle_classes(case, mixture, s, int(s.classes_per_powder or res.classes_per_powder))
+    for eff, values in s.effects_on():  # an effect may make a class a clump of spheres
+        for i, (spheres, union) in eff.particle_shapes(values, classes, case).items():
+            sphere_sum = sum(4.0 / 3.0 * math.pi * sp[3] ** 3 for sp in spheres)
+            classes[i] = replace(classes[i], spheres=tuple(tuple(sp) for sp in spheres), volume_weight=union / sphere_sum)
+    clumps = any(c.spheres for c in classes)
+    if clumps and mpi > 1:
+        raise InputError("clumps of spheres (LIGGGHTS multisphere) run on one MPI rank only in LIGGGHTS-PUBLIC",
+                         field="--mpi")
     d_max = max(c.diameter_m for c in classes)
-    d_min = min(c.diameter_m for c in classes)
+    d_min = min(2.0 * c.atom_radius_m for c in classes)
     d_mean, m_mean, count_per_volume = _mean_particle(classes, density)
     n_types = len({c.powder for c in classes}) + 1  # powder types + the wall type
     exp = experiment_named(experiment)
@@ -220,4 +238,5 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     effects = {eff.name: dict(values) for eff, values in on}
     return RunSetup(experiment, mixture, resolution, int(seed), n_types, n_types, classes, density, asdict(s.contact),
                     effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
-                    s.settle_ke_ratio, geometry, protocol, int(mpi), **model)
+                    s.settle_ke_ratio, geometry, protocol, int(mpi), **model,
+                    insert_volume_fraction=s.insert_volume_fraction)

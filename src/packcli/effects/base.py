@@ -79,6 +79,11 @@ class Effect:
         """(largest stable time step, what limits it) for the smallest particle, or None."""
         return None
 
+    def particle_shapes(self, values: dict, classes: list, case) -> dict:
+        """Particle classes it makes clumps of overlapping spheres: class index -> (((x, y, z, r),
+        ...) in m about the clump's centre, the clump's union volume in m3)."""
+        return {}
+
     def settings_update(self, values: dict) -> dict:
         """DEM settings (DemSettings fields) it changes beyond the deck's contact physics."""
         return {}

@@ -14,8 +14,6 @@ from pathlib import Path
 from ...errors import InputError, excerpt
 from ...io.liggghts_dump import read_dump
 
-# particles are created at this solid fraction in the insertion region, then poured
-INSERT_VOLUME_FRACTION = 0.35
 # expected poured packing used only to size the insertion (the result is measured, not assumed)
 PF_GUESS = 0.6
 ROW_BYTES = 200  # a dump row (id type x y z radius at 9 digits) is under 80 bytes
@@ -76,7 +74,20 @@ def read_frames(folder: Path, meta: dict, name: str, frames: int = 1) -> list:
 
 
 def rendered_radii(meta) -> list[float]:
-    return [0.5 * c["diameter_m"] for c in meta["classes"]]
+    """The radii of the spheres the deck simulates (a clump's spheres, or the class's sphere)."""
+    return [c.get("atom_radius_m", 0.5 * c["diameter_m"]) for c in meta["classes"]]
+
+
+def volume_weights(meta, r):
+    """Each sphere's share of its particle's volume: 1 for a sphere, a clump's union volume over
+    its spheres' sum for a clump's sphere (the overlaps counted once), by the rendered radius."""
+    import numpy as np
+
+    radii = np.array(rendered_radii(meta))
+    weights = np.array([c.get("volume_weight", 1.0) for c in meta["classes"]])
+    if np.all(weights == 1.0):
+        return None
+    return weights[np.argmin(np.abs(np.asarray(r, float)[:, None] - radii[None, :]), axis=1)]
 
 
 def insertion_too_small(volume: float, case, settings):

@@ -13,13 +13,13 @@ from ...analysis.packing import Container, bulk_packing_fraction, core_packing_f
 from ...constants import GRAVITY
 from ...io.liggghts_dump import inserted_count
 from .base import (
-    INSERT_VOLUME_FRACTION,
     PF_GUESS,
     Experiment,
     Layout,
     insertion_too_small,
     read_frames,
     rendered_radii,
+    volume_weights,
 )
 
 BED_GEOMETRY = (("container_radius_m", 1e-9, 100), ("half_side_m", 1e-9, 100), ("lid_z_m", 1e-9, 1e3),
@@ -35,7 +35,7 @@ def bed_layout(case, s, d_max: float, density: float, taps: int) -> Layout:
     v_solid = area * H * PF_GUESS
     r_ins = R - 0.6 * d_max
     ins_area = area if periodic else math.pi * r_ins * r_ins
-    h_ins = v_solid / (INSERT_VOLUME_FRACTION * ins_area)
+    h_ins = v_solid / (s.insert_volume_fraction * ins_area)
     z_ins = 0.5 * d_max
     lid = z_ins + h_ins + d_max
     insertion_too_small(ins_area * h_ins, case, s)
@@ -71,10 +71,11 @@ def check_bed(frame, meta, inserted: int, where: str):
                  top=g["lid_z_m"], where=where)
 
 
-def packing(frame, box: Container, where):
+def packing(frame, box: Container, where, meta):
     x, y, z, r = frame.spheres()
-    bulk = bulk_packing_fraction(x, y, z, r, box)
-    core = core_packing_fraction(x, y, z, r, box, bed_height=bulk["bed_height"])
+    w = volume_weights(meta, r)
+    bulk = bulk_packing_fraction(x, y, z, r, box, weights=w)
+    core = core_packing_fraction(x, y, z, r, box, bed_height=bulk["bed_height"], weights=w)
     check_value("bulk PF", bulk["pf"], *PF_RANGE, where)
     check_value("PF of the whole bed", bulk["pf_total"], *PF_RANGE, where)
     if core["pf"] == core["pf"]:  # no core window in a small bed is "no value", not a failure
@@ -87,7 +88,7 @@ def read_fill(folder: Path, meta: dict) -> dict:
     frame = read_frames(folder, meta, "fill.dump")[-1]
     where = f"{Path(folder) / 'fill.dump'}"
     check_bed(frame, meta, inserted, where)
-    bulk, core = packing(frame, container(meta), where)
+    bulk, core = packing(frame, container(meta), where, meta)
     return {"bulk_pf": bulk["pf"], "bulk_total_pf": bulk["pf_total"], "bulk_core_pf": core["pf"],
             "bulk_core_pf_sem": core["sem"],
             "bed_height_m": bulk["bed_height"], "particles": bulk["n"],

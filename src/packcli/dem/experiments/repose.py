@@ -29,7 +29,6 @@ from ...constants import GRAVITY
 from ...errors import CalculationFailed
 from ...io.liggghts_dump import inserted_count
 from .base import (
-    INSERT_VOLUME_FRACTION,
     Experiment,
     Layout,
     read_frames,
@@ -75,7 +74,7 @@ def funnel_layout(case, s, d_max, density) -> Layout:
     v_heap = math.pi / 3 * R_p**3 * math.tan(math.radians(HEAP_ANGLE_GUESS)) * 0.6
     v_solid = POUR_EXCESS * v_heap
     r_ins = r_top - 1.0 * d_max
-    h_ins = v_solid / (INSERT_VOLUME_FRACTION * math.pi * r_ins * r_ins)
+    h_ins = v_solid / (s.insert_volume_fraction * math.pi * r_ins * r_ins)
     z_ins = z_top + 0.5 * d_max
     box_xy = max(R_p, r_top) + 2 * d_max
     geometry = dict(orifice_radius_m=r_o, orifice_diameter_m=2 * r_o, tip_z_m=z_tip, funnel_top_z_m=z_top,

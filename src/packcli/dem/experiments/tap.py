@@ -12,7 +12,7 @@ import numpy as np
 from ...analysis.checks import HAUSNER_RANGE, PF_RANGE, check_value
 from ...analysis.packing import bulk_packing_fraction
 from ...errors import ReadError
-from .base import meta_number, read_frames
+from .base import meta_number, read_frames, volume_weights
 from .fill import (
     BED_GEOMETRY,
     Fill,
@@ -45,9 +45,10 @@ def read_tap(folder: Path, meta: dict) -> dict:
         raise ReadError(f"{where}: {len(frames)} frames for {taps} taps")
     for i, f in enumerate(frames, start=1):
         check_bed(f, meta, out["particles"], f"{where} (tap {i})")
-    curve = np.array([check_value("tap PF", bulk_packing_fraction(*f.spheres(), box)["pf"], *PF_RANGE,
-                                  f"{where} (tap {i})") for i, f in enumerate(frames, start=1)])
-    last, core = packing(frames[-1], box, where)
+    curve = np.array([check_value("tap PF", bulk_packing_fraction(*f.spheres(), box,
+                                                                  weights=volume_weights(meta, f.col("radius")))["pf"],
+                                  *PF_RANGE, f"{where} (tap {i})") for i, f in enumerate(frames, start=1)])
+    last, core = packing(frames[-1], box, where, meta)
     tap_pf = float(curve[-1])
     check_value("Hausner ratio", tap_pf / out["bulk_pf"], *HAUSNER_RANGE, where)
     out.update({

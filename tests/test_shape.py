@@ -1,0 +1,179 @@
+"""Particle shape (the proof that an effect is one module): rods of overlapping spheres, their
+volume against closed forms and Monte Carlo, packing fractions that count a clump's overlaps
+once, real LIGGGHTS runs against the literature, and shape as a diagnose candidate."""
+
+import math
+
+import numpy as np
+import pytest
+
+from packcli.analysis.packing import Container, bulk_packing_fraction
+from packcli.effects import EFFECTS
+from packcli.effects.shape import lens_volume, rod, rod_spheres, rod_volume
+
+
+def _monte_carlo_union(spheres, n=2_000_000, seed=1):
+    """Volume of a union of spheres by uniform sampling of its bounding box (3 sigma returned)."""
+    rng = np.random.default_rng(seed)
+    s = np.asarray(spheres, float)
+    lo, hi = (s[:, :3] - s[:, 3:]).min(axis=0), (s[:, :3] + s[:, 3:]).max(axis=0)
+    p = lo + (hi - lo) * rng.random((n, 3))
+    inside = np.zeros(n, bool)
+    for x, y, z, r in s:
+        inside |= ((p - (x, y, z)) ** 2).sum(axis=1) <= r * r
+    box = float(np.prod(hi - lo))
+    frac = inside.mean()
+    return box * frac, 3 * box * math.sqrt(frac * (1 - frac) / n)
+
+
+@pytest.mark.parametrize("d", [0.0, 0.3, 1.0, 1.7, 2.0])
+def test_lens_volume_against_monte_carlo(d):
+    r = 1.0
+    union, err = _monte_carlo_union([(0, 0, 0, r), (d, 0, 0, r)])
+    assert 2 * 4 / 3 * math.pi - lens_volume(r, d) == pytest.approx(union, abs=err)
+    assert lens_volume(r, 0.0) == pytest.approx(4 / 3 * math.pi)  # coincident: one sphere shared
+    assert lens_volume(r, 2.0) == 0.0  # touching
+
+
+@pytest.mark.parametrize("aspect", [1.2, 1.5, 2.0, 2.4, 3.0])
+def test_a_rod_has_its_aspect_ratio_and_the_volume_of_the_sphere_it_replaces(aspect):
+    d = 1e-3
+    spheres, volume = rod_spheres(aspect, d)
+    r = spheres[0][3]
+    xs = [s[0] for s in spheres]
+    assert (max(xs) - min(xs) + 2 * r) / (2 * r) == pytest.approx(aspect)
+    assert volume == pytest.approx(math.pi / 6 * d**3)
+    assert rod_volume(aspect, r) == pytest.approx(volume)
+    union, err = _monte_carlo_union(spheres)
+    assert union == pytest.approx(volume, abs=err)
+    assert len(spheres) == rod(aspect)[0] == (2 if aspect <= 2 else 3)
+
+
+def test_packing_fraction_counts_a_clumps_overlap_once():
+    # a square lattice of dimers (aspect 1.5) in a periodic cell, one per cell of side a
+    spheres, volume = rod_spheres(1.5, 1e-3)
+    r = spheres[0][3]
+    a, n_side, layers = 2.2e-3, 6, 12
+    xs, ys, zs = [], [], []
+    for i in range(n_side):
+        for j in range(n_side):
+            for k in range(layers):
+                for sx, _, _, _ in spheres:
+                    xs.append(-n_side * a / 2 + (i + 0.5) * a + sx)
+                    ys.append(-n_side * a / 2 + (j + 0.5) * a)
+                    zs.append((k + 0.5) * a)
+    x, y, z = map(np.array, (xs, ys, zs))
+    rr = np.full(len(x), r)
+    box = Container("periodic", xlo=-n_side * a / 2, xhi=n_side * a / 2, ylo=-n_side * a / 2, yhi=n_side * a / 2)
+    weight = volume / (2 * 4 / 3 * math.pi * r**3)
+    got = bulk_packing_fraction(x, y, z, rr, box, weights=np.full(len(x), weight), trim_diameters=0.0)
+    # layers of height a, one dimer per a^3, read below the surface of the top layer
+    expected = volume / a**3
+    assert got["pf_total"] == pytest.approx(expected * layers * a / got["bed_height"], rel=1e-9)
+    whole_spheres = bulk_packing_fraction(x, y, z, rr, box, trim_diameters=0.0)
+    assert whole_spheres["pf_total"] / got["pf_total"] == pytest.approx(1 / weight)  # overlaps once, not twice
+
+
+def test_the_shape_deck_makes_the_coarse_powder_rods(dem_case):
+    from packcli.dem.render import render
+    from packcli.dem.setup import build_setup
+    from packcli.errors import InputError
+
+    s = EFFECTS["shape"].apply(dem_case.dem, {"aspect_ratio": 1.5})
+    setup = build_setup(dem_case, "1:1", "tap", resolution="quick", settings=s)
+    coarse = [c for c in setup.classes if c.spheres]
+    assert [c.powder for c in coarse] == ["L"] and all(not c.spheres for c in setup.classes if c.powder == "S")
+    deck = render(setup, "3.8.0").files["in.deck"].decode()
+    assert "fix ms all multisphere" in deck and "particletemplate/multisphere" in deck
+    assert "group spheres type 1\n" in deck and "fix integr spheres nve/sphere" in deck
+    assert "fix integr all nve/sphere" not in deck  # a clump's spheres are never integrated twice
+    with pytest.raises(InputError, match="one MPI rank"):
+        build_setup(dem_case, "1:1", "tap", resolution="quick", settings=s, mpi=2)
+    # off: the deck of spheres
+    off = EFFECTS["shape"].apply(dem_case.dem, {"aspect_ratio": 1.0})
+    assert render(build_setup(dem_case, "1:1", "tap", resolution="quick", settings=off), "3.8.0").files["in.deck"] \
+        == render(build_setup(dem_case, "1:1", "tap", resolution="quick"), "3.8.0").files["in.deck"]
+
+
+def test_shape_is_a_diagnose_candidate(dem_case, tmp_path):
+    """With a stand-in for the runs (their answers known): shape's response is measured from
+    aspect ratio 1 and the heap angle the data ask for points to it."""
+    import shutil
+
+    from packcli.case.loader import load_case
+    from packcli.loop import diagnose as diag_mod
+
+    from conftest import DEM_CASE
+
+    d = tmp_path / "case"
+    shutil.copytree(DEM_CASE, d)
+    case = load_case(d)
+
+    class Runs:
+        runs, failed = [], []
+
+    def stand_in(c, settings, name, plan, *, resolution, jobs, replicates):
+        a = settings.effects.get("shape", {}).get("aspect_ratio", 1.0)
+        pred = {}
+        for exp, mixtures in plan.items():
+            for m in mixtures:
+                if exp == "tap":
+                    pred[(m, "tap_pf")] = (0.62, 0.002)
+                else:
+                    pred[(m, "repose_deg")] = (5.0 + 40.0 * (a - 1.0), 0.5)
+        return pred, Runs()
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(diag_mod, "predict", stand_in)
+    try:
+        dg = diag_mod.diagnose(case, candidates=["shape", "cohesion"])
+    finally:
+        mp.undo()
+    top = dg.ranking[0]
+    assert top["effect"] == "shape" and top["explained"] > 0.5
+    assert top["implied"] == pytest.approx(1.0 + (27.0 - 5.0) / 40.0, rel=1e-6)  # the measured 27 deg heap
+
+
+# ---------------------------------------------------------------- real runs
+
+
+def _runs(dem_runs, experiment, aspect, seeds):
+    out = []
+    for seed in seeds:
+        effects = {"shape": {"aspect_ratio": aspect}} if aspect > 1 else {}
+        _, st = dem_runs(experiment, "0:1", effects=effects, seed=seed, insert_volume_fraction=0.2)
+        assert st.ok, (st.status, st.failure, st.message)
+        out.append(st.result)
+    return out
+
+
+@pytest.mark.liggghts
+def test_rods_of_aspect_ratio_1_5_pour_denser_than_spheres_of_their_volume(dem_runs):
+    # both poured from the same looser insertion region (the shape effect's), so the beds are of
+    # one size: 162 particles of the L powder
+    spheres = _runs(dem_runs, "fill", 1.0, (1, 2, 3))
+    rods = _runs(dem_runs, "fill", 1.5, (1, 2, 3))
+    assert {r["particles"] for r in spheres} == {162} and {r["particles"] for r in rods} == {324}
+    # Baule et al. 2013, Williams & Philipse 2003: near aspect ratio 1.5 elongated particles pack
+    # denser than spheres (measured here: +2 points, each rod bed above each sphere bed)
+    s, d = np.mean([r["bulk_pf"] for r in spheres]), np.mean([r["bulk_pf"] for r in rods])
+    assert d > s + 0.01, (s, d)
+    assert min(r["bulk_pf"] for r in rods) > max(r["bulk_pf"] for r in spheres)
+
+
+@pytest.mark.liggghts
+def test_rods_hold_a_steeper_heap_than_spheres_of_their_volume(dem_runs):
+    spheres = _runs(dem_runs, "repose", 1.0, (1,))
+    rods = _runs(dem_runs, "repose", 2.0, (1,))
+    # elongated particles interlock (measured: spheres ~1-5 deg with rolling 0.1, rods of aspect 2 ~26 deg)
+    assert rods[0]["repose_deg"] > spheres[0]["repose_deg"] + 10.0
+    assert rods[0]["passed_fraction"] > 0.9  # the funnel still empties
+
+
+@pytest.mark.liggghts
+def test_taps_compact_a_bed_of_rods(dem_runs):
+    # setting the spheres' velocities moved no clump (a rod bed's tap PF was its bulk PF exactly);
+    # a tap is one step of stronger gravity for clumps (measured: 0:1 rods 53.5 -> 55.3 %)
+    (rods,) = _runs(dem_runs, "tap", 1.5, (1,))
+    assert rods["tap_pf"] > rods["bulk_pf"] + 0.005
+    assert len(set(np.round(rods["compaction_curve"], 6))) > 1
