@@ -159,3 +159,15 @@ def test_effects_that_need_different_models_of_one_term_cannot_be_combined():
     assert contact_line(contact_model([(a, {"x": 1.0})])) == "model hertz tangential history"
     with pytest.raises(InputError, match="b needs rolling epsd3, a needs rolling epsd2: they cannot be combined"):
         contact_model([(rolling, {"coefficient": 0.2}), (a, {"x": 1.0}), (b, {"x": 1.0})])
+
+
+def test_a_models_current_wall_friction_is_the_particles_unless_it_has_its_own(case_dir):
+    # diagnose measures the wall-friction probe from the value the model has: the walls take the
+    # particles' friction when no wall friction is given
+    case = load_case(case_dir)
+    wall = EFFECTS["wall_friction"]
+    assert "wall_friction" not in case.dem.effects
+    assert wall.current_value(case.dem, "coefficient") == case.dem.contact.friction == 0.5
+    assert wall.current_value(wall.apply(case.dem, {"coefficient": 0.8}), "coefficient") == 0.8
+    assert EFFECTS["rolling_resistance"].current_value(case.dem, "coefficient") == 0.1  # the case's [dem.contact]
+    assert EFFECTS["cohesion"].current_value(case.dem, "cohesion_energy_density") == 0.0  # off

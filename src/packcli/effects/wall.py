@@ -11,6 +11,10 @@ class WallFriction(Effect):
     def is_on(self, values):
         return True  # a coefficient of 0 is a frictionless wall, not no wall friction
 
+    def current_value(self, settings, parameter):
+        values = settings.effect_values().get(self.name)
+        return float(values[parameter]) if values else settings.contact.friction  # walls as the particles
+
     def pair_values(self, values):
         return {"coefficientFriction": (None, values["coefficient"])}
 
