@@ -28,7 +28,7 @@ analytic: install
 	packcli check $(CASE)
 	packcli psd $(CASE)
 	packcli compare $(CASE) --model desmond:moments=table --model desmond --model lpm --model cpm \
-	  --model cpm:classes=8 --model table:edem -o $(OUT)/analytic
+	  --model cpm:classes=8 --model table:edem --model rcp --model rcp:cut=10/90 -o $(OUT)/analytic
 	packcli magnetic $(CASE)
 
 # The DEM part: sweep the paper case (cached runs) and hold it against the measurements

@@ -83,6 +83,13 @@ def particle_classes(case, mixture_label: str, settings: DemSettings, classes_pe
     return out
 
 
+def resolution_classes(case, mixture_label: str, resolution: str, settings: DemSettings | None = None):
+    """The particle classes a run of ``mixture_label`` at ``resolution`` simulates (before any
+    effect makes a class a clump)."""
+    s = (settings or case.dem).resolved(RESOLUTIONS[resolution])
+    return particle_classes(case, mixture_label, s, int(s.classes_per_powder or RESOLUTIONS[resolution].classes_per_powder))
+
+
 @dataclass
 class RunSetup:
     """Everything a deck template needs, and what the run prints about its scaling."""
@@ -195,7 +202,7 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     res = RESOLUTIONS[resolution]
     s = (settings or case.dem).resolved(res)
     density = case.true_density * 1000.0  # g/cm3 -> kg/m3
-    classes = particle_classes(case, mixture, s, int(s.classes_per_powder or res.classes_per_powder))
+    classes = resolution_classes(case, mixture, resolution, settings)
     for eff, values in s.effects_on():  # an effect may make a class a clump of spheres
         for i, (spheres, union) in eff.particle_shapes(values, classes, case).items():
             sphere_sum = sum(4.0 / 3.0 * math.pi * sp[3] ** 3 for sp in spheres)

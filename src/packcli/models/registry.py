@@ -7,6 +7,8 @@
     cpm:K=9                      de Larrard's compressible packing model, compaction index 9
     table:edem                   the case's tabulated model "edem"
     dem                          the case's DEM sweep (packcli sweep), resolution=, pf=bulk|core
+    rcp                          Farr-Groot random close packing of the PSDs; cut=10/90, min_um=5,
+                                 classes=quick|default|fine|K (the DEM's class set), rods=N
 
 Any model takes ``wall_mm=D``: the Benyahia-O'Neill container wall correction for a cylinder of
 diameter D mm. Option values are checked against each option's type before use.
@@ -21,13 +23,16 @@ from .cpm import CPMModel
 from .dem import DemResults
 from .desmond import DesmondModel
 from .lpm import LPMModel
+from .rcp import RCPModel
 from .tabulated import TableModel
 from .wall import WallCorrected
 
+# option types written as a/b(/c): how many numbers, and how the error message names them
+_TUPLES = {"pair": (2, "two numbers low/high"), "triple": (3, "three numbers a/b/c")}
 _KEY = re.compile(r"^[A-Za-z_]+$")
 _VALUE = re.compile(r"^[A-Za-z0-9_./+-]+$")
 
-MODELS = {"desmond": DesmondModel, "lpm": LPMModel, "cpm": CPMModel, "dem": DemResults}
+MODELS = {"desmond": DesmondModel, "lpm": LPMModel, "cpm": CPMModel, "dem": DemResults, "rcp": RCPModel}
 
 
 def model_names() -> list[str]:
@@ -44,20 +49,22 @@ def _convert(spec, name, key, value, kind):
         return value
     typ, *rest = kind.split(":")
     try:
-        if typ == "triple":
+        if typ in _TUPLES:
             parts = tuple(float(x) for x in value.split("/"))
-            if len(parts) != 3:
+            if len(parts) != _TUPLES[typ][0]:
                 raise ValueError
-        x = int(value) if typ == "int" else float(value) if typ != "triple" else None
+        x = int(value) if typ == "int" else float(value) if typ not in _TUPLES else None
     except ValueError:
-        what = "three numbers a/b/c" if typ == "triple" else f"a{'n integer' if typ == 'int' else ' number'}"
+        what = _TUPLES[typ][1] if typ in _TUPLES else f"a{'n integer' if typ == 'int' else ' number'}"
         raise InputError(f"{name}: {key} must be {what} (got {value!r})", field=fld) from None
     lo, hi = float(rest[0]), float(rest[1])
     # a NaN fails every comparison, so "not lo <= x <= hi" refuses it too
-    for v in parts if typ == "triple" else (x,):
+    for v in parts if typ in _TUPLES else (x,):
         if not lo <= v <= hi:
             raise InputError(f"{name}: {key} must be between {lo:g} and {hi:g} (got {value})", field=fld)
-    return parts if typ == "triple" else x
+    if typ == "pair" and parts[0] >= parts[1]:
+        raise InputError(f"{name}: {key} needs low < high (got {value})", field=fld)
+    return parts if typ in _TUPLES else x
 
 
 def parse_model(spec: str):
