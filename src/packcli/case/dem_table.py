@@ -17,6 +17,11 @@ Defaults and where they come from:
   particles settle in fewer steps. Without cohesion the packing of hard frictional spheres under
   gravity is scale-free; an adhesive effect must scale itself (EEPA keeps the Bond number of the
   real powder; SJKR cohesion is given as the deck's energy density).
+* apparatus = "case": every experiment's lengths (container, bed, funnel, plate) count in the
+  largest particle of the whole case, so all mixtures meet one apparatus, as in the laboratory.
+  "mixture" counts each mixture in its own largest particle: cheaper for a fine powder alone, but
+  its bed is then narrower relative to the coarse mixtures' (a bias along the mixture axis; every
+  run states which). The small DEM test case uses it to keep the suite within its time.
 * psd_quantiles = [0.1, 0.9]: each powder's PSD is truncated to its D10-D90 before it is split
   into size classes (stated with every run).
 """
@@ -114,6 +119,7 @@ class DemSettings:
     repose: dict = field(default_factory=dict)
     classes_per_powder: int | None = None  # None = the resolution's (the psd_width effect sets it)
     container: str = "cylinder"  # "cylinder" (walls) or "periodic" (side-periodic box: a bed without side walls)
+    apparatus: str = "case"  # lengths in the case's largest particle ("case") or the mixture's own ("mixture")
 
     def effect_values(self) -> dict:
         """Every effect this model has, in registry order (the order decks render them in)."""
@@ -137,7 +143,9 @@ class DemSettings:
 
 
 TOP = {"contact", "size_scale", "psd_quantiles", "timestep_fraction", "hertz_fraction", "settle_ke_ratio",
-       "max_settle_time_s", "tap", "fill", "max_particles", "max_particle_steps", "repose"}
+       "max_settle_time_s", "tap", "fill", "max_particles", "max_particle_steps", "repose", "apparatus"}
+
+APPARATUS = ("case", "mixture")
 
 REPOSE_KEYS = {"orifice_diameters": (3.0, 50.0), "plate_diameters": (8.0, 200.0),
                "tip_height_diameters": (2.0, 200.0), "funnel_height_diameters": (3.0, 200.0)}
@@ -155,6 +163,8 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
         "settle_ke_ratio": (1e-12, 1.0), "max_settle_time_s": (1e-4, 100.0), "max_particle_steps": (1e6, 1e15),
     }
     upd = {k: v.get_number(tab, k, file=f, field="dem", lo=lo, hi=hi) for k, (lo, hi) in num.items() if k in tab}
+    if "apparatus" in tab:
+        upd["apparatus"] = v.get_choice(tab, "apparatus", APPARATUS, file=f, field="dem")
     if "max_particles" in tab:
         upd["max_particles"] = v.get_int(tab, "max_particles", file=f, field="dem", lo=10, hi=5e6)
     if "psd_quantiles" in tab:

@@ -1,5 +1,5 @@
 """From a case and a mixture to the numbers of one DEM run: particle classes, the experiment's
-geometry in units of the largest particle (dem/experiments), the time step from the Rayleigh and Hertz
+geometry in units of the case's apparatus length (its largest particle; dem/experiments), the time step from the Rayleigh and Hertz
 times, chunk sizes for the settle gate. Everything here is plain numbers (SI) that the deck
 templates render; nothing is a string from the case.
 """
@@ -90,6 +90,17 @@ def resolution_classes(case, mixture_label: str, resolution: str, settings: DemS
     return particle_classes(case, mixture_label, s, int(s.classes_per_powder or RESOLUTIONS[resolution].classes_per_powder))
 
 
+def apparatus_length(case, resolution: str, settings: DemSettings | None = None, mixture: str | None = None) -> float:
+    """The length (m, simulated) every experiment of the case is sized in: the largest particle of
+    any mixture of the case at this resolution, with the case's own number of size classes (an
+    effect that resolves more classes does not move it). So the 8:0 bed and the 7:1 bed sit in one
+    container, and the S heap and the L heap on one plate, as in the laboratory. With
+    ``[dem] apparatus = "mixture"``: the largest particle of ``mixture`` alone."""
+    s = replace(settings or case.dem, classes_per_powder=case.dem.classes_per_powder)
+    labels = [mixture] if s.apparatus == "mixture" and mixture is not None else list(case.mixtures)
+    return max(c.diameter_m for label in labels for c in resolution_classes(case, label, resolution, s))
+
+
 @dataclass
 class RunSetup:
     """Everything a deck template needs, and what the run prints about its scaling."""
@@ -131,22 +142,29 @@ class RunSetup:
 
     def scaling_lines(self) -> list[str]:
         g = self.geometry
+        unit = g["apparatus_length_m"]
         lines = [f"particles: {len(self.classes)} classes, d = "
                  + ", ".join(f"{c.diameter_m * 1e6:.3g}" for c in self.classes)
                  + f" um simulated (size_scale applied), ~{self.estimated_particles} particles",
                  f"E = {self.contact['youngs_modulus_pa']:.3g} Pa (reduced), dt = {self.dt:.3g} s = "
                  f"{self.timestep['fraction_of_rayleigh']:.3f} Rayleigh time ({self.timestep['limited_by']}); "
                  f"Hertz impact overlap {100 * self.timestep['overlap_ratio']:.2f} % of r at {self.timestep['v_max']:.3g} m/s"]
+        which = ("one for every mixture of the case, in units of its largest particle" if g.get("apparatus") == "case"
+                 else "this mixture's own (dem.apparatus = mixture: beds of other mixtures differ), in units of")
+        lines.append(f"apparatus: {which} {unit * 1e6:.4g} um (simulated); this run's largest particle "
+                     f"{self.d_max * 1e6:.4g} um")
         if g.get("container") == "periodic":
-            lines.append(f"container: side-periodic cell {g['container_diameter_m'] * 1e3:.3g} mm = "
-                         f"{g['container_diameter_m'] / self.d_max:.3g} d_max wide (no side walls), bed "
-                         f"~{g['bed_height_m'] * 1e3:.3g} mm")
+            lines.append(f"container: side-periodic cell {g['container_diameter_m'] * 1e3:.4g} mm = "
+                         f"{g['container_diameter_m'] / unit:.3g} case d_max = {g['container_diameter_m'] / self.d_max:.3g} "
+                         f"run d_max wide (no side walls), bed ~{g['bed_height_m'] * 1e3:.4g} mm")
         elif "container_diameter_m" in g:
-            lines.append(f"container: D = {g['container_diameter_m'] * 1e3:.3g} mm = "
-                         f"{g['container_diameter_m'] / self.d_max:.3g} d_max, bed ~{g['bed_height_m'] * 1e3:.3g} mm")
+            lines.append(f"container: D = {g['container_diameter_m'] * 1e3:.4g} mm = {g['container_diameter_m'] / unit:.3g} "
+                         f"case d_max = {g['container_diameter_m'] / self.d_max:.3g} run d_max, bed "
+                         f"~{g['bed_height_m'] * 1e3:.4g} mm")
         if "orifice_diameter_m" in g:
-            lines.append(f"funnel: orifice {g['orifice_diameter_m'] * 1e3:.3g} mm = {g['orifice_diameter_m'] / self.d_max:.3g} "
-                         f"d_max, plate {g['plate_diameter_m'] * 1e3:.3g} mm")
+            lines.append(f"funnel: orifice {g['orifice_diameter_m'] * 1e3:.4g} mm = {g['orifice_diameter_m'] / unit:.3g} "
+                         f"case d_max = {g['orifice_diameter_m'] / self.d_max:.3g} run d_max, plate "
+                         f"{g['plate_diameter_m'] * 1e3:.4g} mm")
         return lines
 
 
@@ -216,9 +234,10 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     d_mean, m_mean, count_per_volume = _mean_particle(classes, density)
     n_types = len({c.powder for c in classes}) + 1  # powder types + the wall type
     exp = experiment_named(experiment)
-    layout = exp.layout(case, s, d_max, density)
+    layout = exp.layout(case, s, d_max, density, apparatus_length(case, resolution, settings, mixture))
     geometry, protocol, v_max, fall_time = layout.geometry, layout.protocol, layout.v_max, layout.fall_time
     geometry["boundary"] = exp.boundary(geometry)
+    geometry["apparatus"] = s.apparatus
     n_est = int(round(layout.solid_volume * count_per_volume))
     if n_est > s.max_particles:
         raise InputError(f"{experiment} of {mixture} at resolution {resolution} needs ~{n_est} particles, more than "

@@ -1,5 +1,6 @@
 """What an experiment is (ASE's calculator template: write the inputs, run the stages, read the
-results): its deck template, its geometry in units of the largest particle, its meshes, its
+results): its deck template, its geometry in units of the case's apparatus length (the largest
+particle of the whole case, so that every mixture of a case meets the same apparatus), its meshes, its
 settle stages, the observables its runs yield, how lost atoms are treated, what meta.json must
 hold for it, and how its dumps become numbers. One module per experiment (fill.py, tap.py,
 repose.py) and one registry line in __init__.py; the core asks the experiment and names none.
@@ -39,7 +40,9 @@ class Experiment:
     lost_atoms: str = "error"  # thermo_modify lost: a particle leaving the box ends the run, or is removed
     geometry_keys: tuple = field(default_factory=tuple)  # (key, low, high) meta.json must hold
 
-    def layout(self, case, settings, d_max: float, density: float) -> Layout:
+    def layout(self, case, settings, d_max: float, density: float, apparatus: float) -> Layout:
+        """``apparatus``: the length (m) the experiment's sizes are counted in, one per case;
+        ``d_max``: this run's largest particle, for clearances."""
         raise NotImplementedError
 
     def boundary(self, geometry: dict) -> str:

@@ -1,7 +1,8 @@
 """The cylinder fill (bulk density): particles poured into a container — a cylinder of primitive
 walls, or a side-periodic cell (a floor, no side walls: a bed as wide as a real cylinder is to
 its particles) — settle; the bulk packing fraction is read off the bed, top layer trimmed
-(packcli.analysis.packing). Geometry in units of the largest particle (``[dem.fill]``)."""
+(packcli.analysis.packing). Container and bed in units of the case's apparatus length
+(``[dem.fill]``), the same for every mixture; clearances in the run's own largest particle."""
 
 from __future__ import annotations
 
@@ -26,9 +27,9 @@ BED_GEOMETRY = (("container_radius_m", 1e-9, 100), ("half_side_m", 1e-9, 100), (
                 ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3))
 
 
-def bed_layout(case, s, d_max: float, density: float, taps: int) -> Layout:
-    R = 0.5 * s.container_diameters * d_max
-    H = s.bed_height_diameters * d_max
+def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: float) -> Layout:
+    R = 0.5 * s.container_diameters * apparatus
+    H = s.bed_height_diameters * apparatus
     periodic = s.container == "periodic"
     # periodic: a square cell of side container_diameters x d_max, no side walls
     area = (2 * R) ** 2 if periodic else math.pi * R * R
@@ -39,7 +40,7 @@ def bed_layout(case, s, d_max: float, density: float, taps: int) -> Layout:
     z_ins = 0.5 * d_max
     lid = z_ins + h_ins + d_max
     insertion_too_small(ins_area * h_ins, case, s)
-    geometry = dict(container=s.container, container_radius_m=R, container_diameter_m=2 * R, bed_height_m=H,
+    geometry = dict(apparatus_length_m=apparatus, container=s.container, container_radius_m=R, container_diameter_m=2 * R, bed_height_m=H,
                     insert_radius_m=r_ins, half_side_m=R,
                     insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins, box_xy_m=R if periodic else R + 0.5 * d_max,
                     box_z_lo_m=-2.0 * d_max, box_z_hi_m=lid + d_max, lid_z_m=lid, solid_volume_m3=v_solid,
@@ -96,8 +97,8 @@ def read_fill(folder: Path, meta: dict) -> dict:
 
 
 class Fill(Experiment):
-    def layout(self, case, settings, d_max, density):
-        return bed_layout(case, settings, d_max, density, taps=0)
+    def layout(self, case, settings, d_max, density, apparatus):
+        return bed_layout(case, settings, d_max, density, taps=0, apparatus=apparatus)
 
     def boundary(self, geometry):
         return "p p f" if geometry.get("container") == "periodic" else "f f f"

@@ -1,5 +1,6 @@
 """The repose funnel: the paper's fixed-funnel method (section 2.2: orifice 2.5 mm, cone angle
-30 deg, tip 25 mm above the plate), scaled to DEM in units of the largest particle diameter.
+30 deg, tip 25 mm above the plate), scaled to DEM in units of the case's apparatus length (its largest particle: one funnel and one
+plate for every mixture of a case).
 
 * The funnel is a conical frustum, open at both ends, and the plate a disk of finite diameter;
   both are written as binary STL with numpy-stl and loaded by ``fix mesh/surface``.
@@ -8,8 +9,8 @@
   either powder's repose angle, so the funnel can empty).
 * The real orifice is 33-130 particle diameters wide and the heap tens of thousands of particles:
   too many for two cores. The DEM keeps the shape (cone angle) and scales the sizes: orifice,
-  plate and tip height are numbers of largest diameters (``[dem.repose]``), printed with every
-  run. Powder is poured into the funnel from above; what falls past the plate's edge leaves the
+  plate and tip height are numbers of the case's largest diameter (``[dem.repose]``), printed with
+  every run. Powder is poured into the funnel from above; what falls past the plate's edge leaves the
   box and is removed (``thermo_modify lost ignore``), as the excess falls off the real plate.
 * A cohesive powder can arch over the orifice: then the fraction that passed is recorded and the
   run ends as ``no_flow`` instead of giving an angle.
@@ -62,22 +63,22 @@ REPOSE_GEOMETRY = (("tip_z_m", 1e-9, 1e3), ("plate_radius_m", 1e-9, 100), ("orif
                    ("box_xy_m", 1e-9, 1e3), ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3))
 
 
-def funnel_layout(case, s, d_max, density) -> Layout:
+def funnel_layout(case, s, d_max, density, apparatus) -> Layout:
     rep = {**DEFAULTS, **(s.repose or {})}
     half = math.radians(case.experiments.get("repose", {}).get("cone_angle_deg", 30.0))
-    r_o = 0.5 * rep["orifice_diameters"] * d_max
-    z_tip = rep["tip_height_diameters"] * d_max
-    h_f = rep["funnel_height_diameters"] * d_max
+    r_o = 0.5 * rep["orifice_diameters"] * apparatus
+    z_tip = rep["tip_height_diameters"] * apparatus
+    h_f = rep["funnel_height_diameters"] * apparatus
     r_top = r_o + h_f * math.tan(half)
     z_top = z_tip + h_f
-    R_p = 0.5 * rep["plate_diameters"] * d_max
+    R_p = 0.5 * rep["plate_diameters"] * apparatus
     v_heap = math.pi / 3 * R_p**3 * math.tan(math.radians(HEAP_ANGLE_GUESS)) * 0.6
     v_solid = POUR_EXCESS * v_heap
     r_ins = r_top - 1.0 * d_max
     h_ins = v_solid / (s.insert_volume_fraction * math.pi * r_ins * r_ins)
     z_ins = z_top + 0.5 * d_max
     box_xy = max(R_p, r_top) + 2 * d_max
-    geometry = dict(orifice_radius_m=r_o, orifice_diameter_m=2 * r_o, tip_z_m=z_tip, funnel_top_z_m=z_top,
+    geometry = dict(apparatus_length_m=apparatus, orifice_radius_m=r_o, orifice_diameter_m=2 * r_o, tip_z_m=z_tip, funnel_top_z_m=z_top,
                     funnel_top_radius_m=r_top, cone_half_angle_deg=math.degrees(half), plate_radius_m=R_p,
                     plate_diameter_m=2 * R_p, insert_radius_m=r_ins, insert_z_lo_m=z_ins, insert_z_hi_m=z_ins + h_ins,
                     box_xy_m=box_xy, box_z_lo_m=-1.0 * d_max, box_z_hi_m=z_ins + h_ins + 2 * d_max,
@@ -162,8 +163,8 @@ def read_repose(folder: Path, meta: dict) -> dict:
 
 
 class Repose(Experiment):
-    def layout(self, case, settings, d_max, density):
-        return funnel_layout(case, settings, d_max, density)
+    def layout(self, case, settings, d_max, density, apparatus):
+        return funnel_layout(case, settings, d_max, density, apparatus)
 
     def meshes(self, setup):
         return funnel_stl(setup)

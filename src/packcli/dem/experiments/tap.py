@@ -60,8 +60,8 @@ def read_tap(folder: Path, meta: dict) -> dict:
 
 
 class Tap(Fill):
-    def layout(self, case, settings, d_max, density):
-        return bed_layout(case, settings, d_max, density, taps=int(settings.taps))
+    def layout(self, case, settings, d_max, density, apparatus):
+        return bed_layout(case, settings, d_max, density, taps=int(settings.taps), apparatus=apparatus)
 
     def stages(self, protocol):
         return ["fill"] + [f"tap{i}" for i in range(1, int(protocol["taps"]) + 1)]
