@@ -148,7 +148,8 @@ TOP = {"contact", "size_scale", "psd_quantiles", "timestep_fraction", "hertz_fra
 APPARATUS = ("case", "mixture")
 
 REPOSE_KEYS = {"orifice_diameters": (3.0, 50.0), "plate_diameters": (8.0, 200.0),
-               "tip_height_diameters": (2.0, 200.0), "funnel_height_diameters": (3.0, 200.0)}
+               "tip_height_diameters": (2.0, 200.0), "funnel_height_diameters": (3.0, 200.0),
+               "plate_friction": (0.0, 2.0), "plate_rolling_friction": (0.0, 1.0)}
 
 
 def parse_dem(tab: dict, *, file) -> DemSettings:

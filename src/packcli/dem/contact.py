@@ -43,17 +43,22 @@ def contact_line(terms: dict) -> str:
     return " ".join(f"{keyword} {terms[term]}" for term, keyword in TERMS if term in terms)
 
 
-def pair_properties(contact, on) -> dict:
-    """property name -> Pair(particle-particle, particle-wall): restitution and friction from the
-    base physics (walls as the particles), then every effect's values; a property an effect
-    brings starts at zero."""
-    pairs = {"coefficientRestitution": [contact.restitution, contact.restitution],
-             "coefficientFriction": [contact.friction, contact.friction]}
+def pair_properties(contact, on, plate: dict | None = None) -> dict:
+    """property name -> Pair(particle-particle, particle-wall, particle-plate): restitution and
+    friction from the base physics (walls as the particles), then every effect's values; a
+    property an effect brings starts at zero. ``plate``: property -> value of the experiment's
+    plate surface (its friction and rolling resistance); an effect changes the plate only where
+    it names a plate value, other properties of the plate are the walls'."""
+    plate = plate or {}
+    pairs = {"coefficientRestitution": [contact.restitution, contact.restitution, None],
+             "coefficientFriction": [contact.friction, contact.friction, plate.get("coefficientFriction")]}
     for eff, values in on:
-        for name, (pp, pw) in eff.pair_values(values).items():
-            cur = pairs.setdefault(name, [0.0, 0.0])
-            if pp is not None:
-                cur[0] = pp
-            if pw is not None:
-                cur[1] = pw
+        for name, sides in eff.pair_values(values).items():
+            cur = pairs.setdefault(name, [0.0, 0.0, None])
+            for i, value in enumerate(sides):
+                if value is not None:
+                    cur[i] = value
+    for name, cur in pairs.items():  # a term switched on by an effect (rolling) meets the plate's value
+        if name in plate and cur[2] is None:
+            cur[2] = plate[name]
     return {name: Pair(*v) for name, v in pairs.items()}

@@ -22,6 +22,7 @@ from ..case.validate import slug
 from ..constants import GRAVITY
 from ..errors import PackcliError
 from ..fileio import dumps
+from ..effects import Pair
 from .experiments import EXPERIMENTS
 from .setup import RunSetup
 
@@ -117,12 +118,21 @@ class RenderedRun:
     digest: str = ""
 
 
-def _pair_matrix(n_types: int, wall_type: int):
-    def pair_matrix(pp: float, pw: float):
+def _pair_matrix(n_types: int, wall_type: int, plate_type: int):
+    """The n_types x n_types matrix of a per-pair property: a Pair, or (pp, pw) numbers. A plate
+    type (0: none) meets the Pair's plate value."""
+    def pair_matrix(pp, pw: float | None = None):
+        # the context holds a Pair as a dict (RunSetup.as_context), a fragment may pass two numbers
+        pair = pp if isinstance(pp, Pair) else Pair(**pp) if isinstance(pp, dict) else Pair(pp, pw)
         vals = []
         for i in range(1, n_types + 1):
             for j in range(1, n_types + 1):
-                vals.append(pw if (i == wall_type or j == wall_type) else pp)
+                if plate_type and plate_type in (i, j):
+                    vals.append(pair.plate)
+                elif wall_type in (i, j):
+                    vals.append(pair.pw)
+                else:
+                    vals.append(pair.pp)
         return vals
     return pair_matrix
 
@@ -137,7 +147,7 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         check_fraction_r=min(0.5, 1.2 * setup.timestep["fraction_of_rayleigh"] + 0.01),
         check_fraction_h=min(0.5, 1.2 * setup.timestep["fraction_of_hertz"] + 0.01),
         lost=exp.lost_atoms, boundary=setup.geometry["boundary"], gravity=GRAVITY,
-        pair_matrix=_pair_matrix(setup.n_types, setup.wall_type),
+        pair_matrix=_pair_matrix(setup.n_types, setup.wall_type, setup.plate_type),
         primes=[_prime(i) for i in range(len(setup.classes))],
         seed_dist=_prime(2 * setup.seed, start=50_000_000), seed_ins=_prime(2 * setup.seed + 1, start=50_000_000),
         insert_fraction=setup.insert_volume_fraction,

@@ -109,7 +109,7 @@ class RunSetup:
     mixture: str
     resolution: str
     seed: int
-    n_types: int  # powder types + 1 wall type
+    n_types: int  # powder types + 1 wall type (+ 1 plate type)
     wall_type: int
     classes: list
     density: float
@@ -136,6 +136,7 @@ class RunSetup:
     fx: dict = field(default_factory=dict)
     fragments: list = field(default_factory=list)
     insert_volume_fraction: float = 0.35
+    plate_type: int = 0  # the atom type of a plate surface of its own (0: the experiment has none)
 
     def as_context(self) -> dict:
         return asdict(self)
@@ -232,8 +233,11 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     d_max = max(c.diameter_m for c in classes)
     d_min = min(2.0 * c.atom_radius_m for c in classes)
     d_mean, m_mean, count_per_volume = _mean_particle(classes, density)
-    n_types = len({c.powder for c in classes}) + 1  # powder types + the wall type
     exp = experiment_named(experiment)
+    plate = exp.plate(s)
+    wall_type = len({c.powder for c in classes}) + 1  # after the powder types
+    plate_type = wall_type + 1 if plate is not None else 0
+    n_types = max(wall_type, plate_type)
     layout = exp.layout(case, s, d_max, density, apparatus_length(case, resolution, settings, mixture))
     geometry, protocol, v_max, fall_time = layout.geometry, layout.protocol, layout.v_max, layout.fall_time
     geometry["boundary"] = exp.boundary(geometry)
@@ -258,11 +262,11 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
                          "resolution, or raise the limit", file=str(case.file), field="dem.max_particle_steps")
     on = s.effects_on()
     terms = contact_model(on)
-    model = dict(contact_line=contact_line(terms), terms=terms, pairs=pair_properties(s.contact, on),
+    model = dict(contact_line=contact_line(terms), terms=terms, pairs=pair_properties(s.contact, on, plate),
                  fx={eff.name: eff.deck_values(values, s) for eff, values in on},
                  fragments=_fragments(on))
     effects = {eff.name: dict(values) for eff, values in on}
-    return RunSetup(experiment, mixture, resolution, int(seed), n_types, n_types, classes, density, asdict(s.contact),
+    return RunSetup(experiment, mixture, resolution, int(seed), n_types, wall_type, classes, density, asdict(s.contact),
                     effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
                     s.settle_ke_ratio, geometry, protocol, int(mpi), **model,
-                    insert_volume_fraction=s.insert_volume_fraction)
+                    insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type)

@@ -33,10 +33,16 @@ class Parameter:
 
 @dataclass(frozen=True)
 class Pair:
-    """A per-type-pair property of the contact model: its particle-particle and particle-wall values."""
+    """A per-type-pair property of the contact model: its particle-particle, particle-wall and
+    particle-plate values (the plate: a funnel's base, its own surface; None = as the walls)."""
 
     pp: float
     pw: float
+    pl: float | None = None
+
+    @property
+    def plate(self) -> float:
+        return self.pw if self.pl is None else self.pl
 
 
 @dataclass(frozen=True)
@@ -68,7 +74,8 @@ class Effect:
         return {}
 
     def pair_values(self, values: dict) -> dict:
-        """Per-pair properties it sets: name -> (particle-particle, particle-wall); None keeps a side."""
+        """Per-pair properties it sets: name -> (particle-particle, particle-wall) or (..., particle-
+        plate); None keeps a side. An effect that names no plate value leaves the plate alone."""
         return {}
 
     def deck_values(self, values: dict, settings) -> dict:

@@ -48,6 +48,10 @@ class Experiment:
     def boundary(self, geometry: dict) -> str:
         return "f f f"
 
+    def plate(self, settings) -> dict | None:
+        """The per-pair values of a plate surface of its own (property -> value), or None: no plate."""
+        return None
+
     def meshes(self, setup) -> dict[str, bytes]:
         """STL files the deck loads (name -> bytes)."""
         return {}

@@ -38,6 +38,15 @@ from .base import (
 
 DEFAULTS = {"orifice_diameters": 8.0, "plate_diameters": 24.0, "tip_height_diameters": 10.0,
             "funnel_height_diameters": 10.0}
+# The plate is the fixed-funnel method's base. A case may make it a surface of its own
+# ([dem.repose] plate_friction, plate_rolling_friction): rough, so that it holds the heap's bottom
+# layer (with the walls' friction 0.5, heaps of 0.5 mm and 1 mm spheres did not hold at all; a
+# base of friction 0.9 and rolling friction 0.9 held them, issue #12). Then effects leave it alone
+# unless they name a plate value. Without those keys the plate is part of the walls, as before:
+# the loop's twin tests on the small case flip between cohesion and rolling resistance when the
+# rolling probe stops moving the plate (measured; issue #14 makes diagnose noise-aware first).
+# Rolling friction reaches the plate only where a rolling term is on (an effect switches it on).
+PLATE_KEYS = {"plate_friction": "coefficientFriction", "plate_rolling_friction": "coefficientRollingFriction"}
 HEAP_ANGLE_GUESS = 45.0  # deg: only to size how much powder to pour (excess falls off)
 POUR_EXCESS = 1.4
 NO_FLOW_FRACTION = 0.5  # less than this passing the orifice = the funnel arched over
@@ -168,6 +177,11 @@ class Repose(Experiment):
 
     def meshes(self, setup):
         return funnel_stl(setup)
+
+    def plate(self, settings):
+        rep = settings.repose or {}
+        values = {prop: rep[key] for key, prop in PLATE_KEYS.items() if key in rep}
+        return values or None
 
     def stages(self, protocol):
         return ["heap"]

@@ -1,0 +1,70 @@
+"""Size classes for the DEM (particles/classes.py): conservation, convergence to the PSD's random
+close packing, and the choice of the cheapest set within an RCP error."""
+
+import numpy as np
+import pytest
+
+from packcli.particles.classes import choose_classes, class_cost, class_set, evaluate, number_fractions
+from packcli.particles.psd import LogNormal, Monodisperse
+from packcli.particles.rcp import MONOSIZED_RCP, number_grid, rcp_fraction
+
+S = LogNormal(18.92, 0.634)  # the paper's S powder (log-normal fit to D10/D50/D90)
+
+
+@pytest.mark.parametrize("rule", ["volume", "log"])
+@pytest.mark.parametrize("k", [1, 3, 7])
+def test_classes_hold_the_cut_psd_s_volume(rule, k):
+    d, w = class_set(S, k, 0.02, 0.99, rule)
+    assert len(d) == k and w.sum() == pytest.approx(1.0)
+    assert np.all(np.diff(d) > 0)
+    lo, hi = S.d_value(0.02), S.d_value(0.99)
+    assert d.min() >= lo * 0.999 and d.max() <= hi * 1.001
+
+
+def test_log_classes_keep_the_particle_count_of_their_bins():
+    # particles per unit solid volume of the class set = that of the cut PSD (each class keeps
+    # its bin's count and volume), so the class set costs what the PSD would
+    d, w = class_set(S, 5, 0.01, 0.999, "log")
+    gd, gn = number_grid(S, 0.01, 0.999)
+    assert np.sum(w / d**3) == pytest.approx(np.sum(gn) / np.sum(gn * gd**3), rel=1e-9)
+
+
+@pytest.mark.parametrize("rule", ["volume", "log"])
+def test_more_classes_approach_the_rcp_of_the_cut_psd(rule):
+    cut = rcp_fraction(*number_grid(S, 0.02, 0.99))
+    errs = [cut - evaluate(S, k, 0.02, 0.99, rule).rcp for k in (1, 2, 4, 12)]
+    assert errs[0] == pytest.approx(cut - MONOSIZED_RCP, abs=1e-3)  # one class is monosized
+    assert errs[-1] < 0.004 and errs[-1] < errs[1] < errs[0]
+
+
+def test_one_size_is_one_class():
+    d, w = class_set(Monodisperse(40.0), 4, 0.1, 0.9, "log")
+    assert list(d) == [40.0] and list(w) == [1.0]
+
+
+def test_keeping_the_coarse_tail_is_free():
+    # measured (benchmarks/class_sets.py): the coarse tail adds RCP and lowers the cost, the fine
+    # tail adds RCP at a price
+    a, b = evaluate(S, 6, 0.1, 0.9, "volume"), evaluate(S, 6, 0.1, 0.999, "volume")
+    assert b.rcp > a.rcp + 0.005 and b.cost < a.cost
+    c = evaluate(S, 6, 0.02, 0.999, "volume")
+    assert c.rcp > b.rcp and c.cost > b.cost
+
+
+def test_the_cheapest_set_within_an_rcp_error():
+    for err in (0.03, 0.01, 0.005):
+        c = choose_classes(S, err)
+        assert c.rcp_error <= err
+        assert c.rcp_psd == pytest.approx(0.733, abs=0.005)
+    loose, tight = choose_classes(S, 0.03), choose_classes(S, 0.005)
+    assert tight.cost > loose.cost
+    # within 0.005 of the whole PSD needs the fines below D2 (D10-D90 alone is 4 points short)
+    assert tight.lo < 0.02
+    with pytest.raises(ValueError, match="no class set"):
+        choose_classes(S, 0.0005, max_k=3)
+
+
+def test_number_fractions_and_cost():
+    nf = number_fractions([10.0, 20.0], [0.5, 0.5])
+    assert nf == pytest.approx([8 / 9, 1 / 9])
+    assert class_cost([10.0], [1.0]) == pytest.approx(1.0 / (np.pi / 6 * 1000.0) / 10.0)
