@@ -9,7 +9,6 @@ from conftest import DEM_CASE, PAPER_CASE
 
 from packcli.case.loader import load_case
 from packcli.cli import main
-from packcli.dem.render import render
 from packcli.dem.setup import apparatus_length, build_setup
 from packcli.effects import EFFECTS
 
