@@ -68,3 +68,52 @@ def test_number_fractions_and_cost():
     nf = number_fractions([10.0, 20.0], [0.5, 0.5])
     assert nf == pytest.approx([8 / 9, 1 / 9])
     assert class_cost([10.0], [1.0]) == pytest.approx(1.0 / (np.pi / 6 * 1000.0) / 10.0)
+
+
+# ---------------------------------------------------------------- the DEM's class sets
+def test_every_run_states_its_classes_and_their_rcp_cost(tmp_path, runner):
+    import json
+
+    from conftest import PAPER_CASE
+
+    from packcli.cli import main
+
+    out = tmp_path / "r"
+    res = runner.invoke(main, ["render", str(PAPER_CASE), "--experiment", "tap", "--mixture", "5:3",
+                               "--resolution", "quick", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "size classes (one size per powder, its D50): S 1: 18.9 um (n 100 %); L 1: 74.7 um" in res.output
+    assert "the classes cost 7.8 points" in res.output
+    meta = json.loads((out / "meta.json").read_text())["size_classes"]
+    # the same numbers as the rcp model of the DEM's class set and of the PSD
+    from packcli.case.loader import load_case
+    from packcli.models.registry import parse_model
+
+    case = load_case(PAPER_CASE)
+    classes = parse_model("rcp:classes=quick").predict(case).set_index("mixture").value["5:3"]
+    psd = parse_model("rcp").predict(case).set_index("mixture").value["5:3"]
+    assert meta["rcp_classes"] == pytest.approx(classes, abs=1e-3)
+    assert meta["rcp_psd"] == pytest.approx(psd, abs=1e-3)
+
+
+def test_the_log_rule_reaches_the_fines_and_psd_width_reaches_twelve():
+    import dataclasses
+
+    from conftest import PAPER_CASE
+
+    from packcli.case.loader import load_case
+    from packcli.dem.setup import build_setup
+    from packcli.effects import EFFECTS
+    from packcli.errors import InputError
+
+    case = load_case(PAPER_CASE)
+    big = dataclasses.replace(case.dem, max_particles=10**7, max_particle_steps=1e15)
+    wide = EFFECTS["psd_width"].apply(big, EFFECTS["psd_width"].validate({"classes_per_powder": 12}))
+    vol = build_setup(case, "8:0", "tap", resolution="quick", settings=wide)
+    log = build_setup(case, "8:0", "tap", resolution="quick", settings=dataclasses.replace(wide, class_rule="log"))
+    assert len(vol.classes) == len(log.classes) == 12
+    assert min(c.diameter_m for c in log.classes) < min(c.diameter_m for c in vol.classes)
+    assert log.class_rcp["rcp_classes"] > vol.class_rcp["rcp_classes"] - 0.002
+    assert vol.class_rcp["rcp_classes"] > build_setup(case, "8:0", "tap", resolution="quick").class_rcp["rcp_classes"]
+    with pytest.raises(InputError, match="12"):
+        EFFECTS["psd_width"].validate({"classes_per_powder": 13})

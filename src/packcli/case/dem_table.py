@@ -24,6 +24,10 @@ Defaults and where they come from:
   run states which). The small DEM test case uses it to keep the suite within its time.
 * psd_quantiles = [0.1, 0.9]: each powder's PSD is truncated to its D10-D90 before it is split
   into size classes (stated with every run).
+* class_rule = "volume": how a powder's cut PSD becomes its size classes (particles/classes.py):
+  equal-volume classes at their volume medians, or "log" (equal ln-D bins keeping each bin's count
+  and volume: the fine tail gets classes of its own). Every run prints what its classes cost in
+  random close packing against the whole PSD.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from ..errors import InputError
+from ..particles.classes import RULES as CLASS_RULES
 from . import validate as v
 
 
@@ -120,6 +125,7 @@ class DemSettings:
     classes_per_powder: int | None = None  # None = the resolution's (the psd_width effect sets it)
     container: str = "cylinder"  # "cylinder" (walls) or "periodic" (side-periodic box: a bed without side walls)
     apparatus: str = "case"  # lengths in the case's largest particle ("case") or the mixture's own ("mixture")
+    class_rule: str = "volume"  # particles/classes.py RULES
 
     def effect_values(self) -> dict:
         """Every effect this model has, in registry order (the order decks render them in)."""
@@ -143,7 +149,7 @@ class DemSettings:
 
 
 TOP = {"contact", "size_scale", "psd_quantiles", "timestep_fraction", "hertz_fraction", "settle_ke_ratio",
-       "max_settle_time_s", "tap", "fill", "max_particles", "max_particle_steps", "repose", "apparatus"}
+       "max_settle_time_s", "tap", "fill", "max_particles", "max_particle_steps", "repose", "apparatus", "class_rule"}
 
 APPARATUS = ("case", "mixture")
 
@@ -164,6 +170,8 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
         "settle_ke_ratio": (1e-12, 1.0), "max_settle_time_s": (1e-4, 100.0), "max_particle_steps": (1e6, 1e15),
     }
     upd = {k: v.get_number(tab, k, file=f, field="dem", lo=lo, hi=hi) for k, (lo, hi) in num.items() if k in tab}
+    if "class_rule" in tab:
+        upd["class_rule"] = v.get_choice(tab, "class_rule", CLASS_RULES, file=f, field="dem")
     if "apparatus" in tab:
         upd["apparatus"] = v.get_choice(tab, "apparatus", APPARATUS, file=f, field="dem")
     if "max_particles" in tab:

@@ -12,7 +12,9 @@ from dataclasses import asdict, dataclass, field, replace
 from ..case.dem_table import RESOLUTIONS, DemSettings
 from ..constants import GRAVITY
 from ..errors import InputError
-from ..particles.psd import characteristic_diameter, size_classes
+from ..particles.classes import class_set
+from ..particles.psd import characteristic_diameter
+from ..particles.rcp import mixture_grid, rcp_fraction
 from .contact import contact_line, contact_model, pair_properties
 from .experiments import experiment as experiment_named
 
@@ -73,7 +75,7 @@ def particle_classes(case, mixture_label: str, settings: DemSettings, classes_pe
         if classes_per_powder == 1:
             ds, ws = [characteristic_diameter(p.psd, p.fit)], [1.0]
         else:
-            ds, ws = size_classes(p.psd, classes_per_powder, lo, hi)
+            ds, ws = class_set(p.psd, classes_per_powder, lo, hi, settings.class_rule)
         merged: dict[float, float] = {}
         for d, wi in zip(ds, ws):  # classes of one size (a monodisperse powder) are one class
             key = round(float(d), 9)
@@ -81,6 +83,30 @@ def particle_classes(case, mixture_label: str, settings: DemSettings, classes_pe
         for d, wi in merged.items():
             out.append(ParticleClass(name, t, d * 1e-6 * settings.size_scale, w * wi))
     return out
+
+
+REPORT_RODS = 5000  # the classes' RCP as each run reports it: within 5e-4 of 20,000 rods (tests/test_rcp.py)
+
+
+def class_report(case, mixture_label: str, classes, settings: DemSettings) -> dict:
+    """What a run's size classes are and what they cost in random close packing: per powder the
+    number of classes, their diameters (real, um) and number fractions; the RCP of the run's
+    class set and of the mixture's whole PSDs (Farr-Groot, particles/rcp.py)."""
+    import numpy as np
+
+    mix = case.mixtures[mixture_label]
+    d = np.array([c.diameter_m for c in classes]) / settings.size_scale * 1e6
+    w = np.array([c.mass_fraction for c in classes])
+    names = list(case.powders)
+    psd_d, psd_n = mixture_grid([case.powders[n].psd for n in names], [mix.fraction(n) for n in names])
+    powders = {}
+    for name in dict.fromkeys(c.powder for c in classes):
+        sel = np.array([c.powder == name for c in classes])
+        n = w[sel] / d[sel] ** 3
+        powders[name] = {"classes": int(sel.sum()), "diameters_um": [round(float(x), 4) for x in d[sel]],
+                         "number_fractions": [round(float(x), 6) for x in n / n.sum()]}
+    return {"rule": settings.class_rule, "cut": list(settings.psd_quantiles), "powders": powders,
+            "rcp_classes": rcp_fraction(d, w / d**3, REPORT_RODS), "rcp_psd": rcp_fraction(psd_d, psd_n, REPORT_RODS)}
 
 
 def resolution_classes(case, mixture_label: str, resolution: str, settings: DemSettings | None = None):
@@ -137,6 +163,7 @@ class RunSetup:
     fragments: list = field(default_factory=list)
     insert_volume_fraction: float = 0.35
     plate_type: int = 0  # the atom type of a plate surface of its own (0: the experiment has none)
+    class_rcp: dict = field(default_factory=dict)  # class_report: the classes and their RCP cost
 
     def as_context(self) -> dict:
         return asdict(self)
@@ -150,6 +177,16 @@ class RunSetup:
                  f"E = {self.contact['youngs_modulus_pa']:.3g} Pa (reduced), dt = {self.dt:.3g} s = "
                  f"{self.timestep['fraction_of_rayleigh']:.3f} Rayleigh time ({self.timestep['limited_by']}); "
                  f"Hertz impact overlap {100 * self.timestep['overlap_ratio']:.2f} % of r at {self.timestep['v_max']:.3g} m/s"]
+        cr = self.class_rcp
+        if cr:
+            parts = [f"{name} {p['classes']}: " + ", ".join(f"{dd:.3g}" for dd in p["diameters_um"]) + " um (n "
+                     + ", ".join(f"{100 * nf:.3g}" for nf in p["number_fractions"]) + " %)"
+                     for name, p in cr["powders"].items()]
+            how = ("one size per powder, its D50" if all(p["classes"] == 1 for p in cr["powders"].values())
+                   else f"{cr['rule']} rule, PSD cut to volume quantiles {cr['cut'][0]:g}-{cr['cut'][1]:g}")
+            lines.append(f"size classes ({how}): " + "; ".join(parts))
+            lines.append(f"random close packing of these classes {cr['rcp_classes']:.4f}, of the mixture's PSD "
+                         f"{cr['rcp_psd']:.4f}: the classes cost {100 * (cr['rcp_psd'] - cr['rcp_classes']):.1f} points")
         which = ("one for every mixture of the case, in units of its largest particle" if g.get("apparatus") == "case"
                  else "this mixture's own (dem.apparatus = mixture: beds of other mixtures differ), in units of")
         lines.append(f"apparatus: {which} {unit * 1e6:.4g} um (simulated); this run's largest particle "
@@ -269,4 +306,5 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     return RunSetup(experiment, mixture, resolution, int(seed), n_types, wall_type, classes, density, asdict(s.contact),
                     effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
                     s.settle_ke_ratio, geometry, protocol, int(mpi), **model,
-                    insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type)
+                    insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type,
+                    class_rcp=class_report(case, mixture, classes, s))

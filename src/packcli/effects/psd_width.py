@@ -15,5 +15,7 @@ PSD_WIDTH = PsdWidth(
     name="psd_width",
     description="powders resolved into size classes between D10 and D90 instead of one diameter",
     moves=("bulk_pf", "tap_pf"),
-    parameters=(Parameter("classes_per_powder", "1", 1, 4, 3, "size classes per powder", integer=True, off=1),),
+    # up to 12: the paper case's diagnosis asked for 7.3 (README); what a class count costs in RCP
+    # and particles is in benchmarks/class_sets.py
+    parameters=(Parameter("classes_per_powder", "1", 1, 12, 3, "size classes per powder", integer=True, off=1),),
 )
