@@ -25,6 +25,7 @@ from packcli.case.loader import load_case  # noqa: E402
 from packcli.particles.classes import CUTS_HI, CUTS_LO, RULES, class_cost, evaluate  # noqa: E402
 from packcli.particles.psd import characteristic_diameter  # noqa: E402
 from packcli.particles.rcp import number_grid, rcp_fraction  # noqa: E402
+from tables import print_and_write  # noqa: E402
 
 
 def main():
@@ -52,12 +53,7 @@ def main():
             rows.append(dict(powder=name, kind="d10-d90 volume", rule=c.rule, k=c.k, lo=0.1, hi=0.9, rcp=c.rcp,
                              rcp_psd=full, rcp_error=c.rcp_error, relative_cost=c.cost / one,
                              d_min_um=min(c.diameters_um), d_max_um=max(c.diameters_um)))
-    df = pd.DataFrame(rows)
-    with pd.option_context("display.float_format", "{:.4g}".format, "display.width", 200, "display.max_rows", 500):
-        print(df.to_string(index=False))
-    if args.csv:
-        df.round(5).to_csv(args.csv, index=False)
-        print(f"wrote {args.csv}")
+    print_and_write(pd.DataFrame(rows), args.csv)
 
 
 if __name__ == "__main__":

@@ -33,6 +33,7 @@ from packcli.dem.runner import execute  # noqa: E402
 from packcli.dem.setup import build_setup  # noqa: E402
 from packcli.effects import EFFECTS  # noqa: E402
 from packcli.particles.rcp import rcp_fraction  # noqa: E402
+from tables import print_and_write  # noqa: E402
 
 TEST_CASE = ROOT / "tests" / "data" / "dem_case"
 
@@ -90,12 +91,8 @@ def main():
 
     df = pd.DataFrame(rows)
     df["bulk_minus_rcp_points"] = 100 * (df.bulk_pf - df.rcp_same_classes)
-    with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200):
-        print(f"frictionless spheres, side-periodic cell {args.width:g} x {args.height:g} coarse diameters")
-        print(df.to_string(index=False))
-    if args.csv:
-        df.round(5).to_csv(args.csv, index=False)
-        print(f"wrote {args.csv}")
+    print_and_write(df, args.csv, "{:.4f}",
+                    f"frictionless spheres, side-periodic cell {args.width:g} x {args.height:g} coarse diameters")
 
 
 if __name__ == "__main__":

@@ -17,10 +17,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-import pandas as pd  # noqa: E402
 
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.models.registry import parse_model  # noqa: E402
+from tables import print_and_write  # noqa: E402
 
 SPECS = ("rcp", "rcp:cut=10/90", "rcp:classes=default", "rcp:classes=fine", "rcp:classes=4")
 
@@ -44,15 +44,10 @@ def main():
         times[spec] = statistics.median(runs)
         table[spec] = pred.set_index("mixture").value
     table["gap_to_rcp_points"] = 100 * (table["rcp"] - table["measured_tap_pf"])
-    table = table.reset_index()
-    with pd.option_context("display.float_format", "{:.4f}".format, "display.width", 200):
-        print(table.to_string(index=False))
+    print_and_write(table.reset_index(), args.csv, "{:.4f}")
     print("\nwall time of the nine mixtures (median of 5):")
     for spec, t in times.items():
         print(f"  {spec:<22} {t:.3f} s")
-    if args.csv:
-        table.round(4).to_csv(args.csv, index=False)
-        print(f"wrote {args.csv}")
 
 
 if __name__ == "__main__":

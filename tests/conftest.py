@@ -107,3 +107,15 @@ def liggghts_pids_in(folder):
             except OSError:
                 pass
     return pids
+
+
+def render_paper_run(runner, out, experiment, mixture):
+    """``packcli render`` of one run of the paper case at the quick resolution: (its output, meta.json)."""
+    import json
+
+    from packcli.cli import main
+
+    res = runner.invoke(main, ["render", str(PAPER_CASE), "--experiment", experiment, "--mixture", mixture,
+                               "--resolution", "quick", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    return res.output, json.loads((out / "meta.json").read_text())

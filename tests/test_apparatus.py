@@ -5,10 +5,9 @@ import dataclasses
 import json
 
 import pytest
-from conftest import DEM_CASE, PAPER_CASE
+from conftest import DEM_CASE, PAPER_CASE, render_paper_run
 
 from packcli.case.loader import load_case
-from packcli.cli import main
 from packcli.dem.setup import apparatus_length, build_setup
 from packcli.effects import EFFECTS
 
@@ -69,13 +68,9 @@ def test_per_mixture_sizing_is_a_stated_choice():
 
 
 def test_meta_and_output_state_the_apparatus(tmp_path, runner):
-    out = tmp_path / "r"
-    res = runner.invoke(main, ["render", str(PAPER_CASE), "--experiment", "repose", "--mixture", "8:0",
-                               "--resolution", "quick", "-o", str(out)])
-    assert res.exit_code == 0, res.output
-    assert "apparatus: one for every mixture of the case" in res.output
-    assert "746.9 um" in res.output  # L's D50 74.69 um x size_scale 10
-    meta = json.loads((out / "meta.json").read_text())
+    output, meta = render_paper_run(runner, tmp_path / "r", "repose", "8:0")
+    assert "apparatus: one for every mixture of the case" in output
+    assert "746.9 um" in output  # L's D50 74.69 um x size_scale 10
     assert meta["geometry"]["apparatus"] == "case"
     assert meta["geometry"]["apparatus_length_m"] == pytest.approx(74.69e-5)
 

@@ -72,19 +72,12 @@ def test_number_fractions_and_cost():
 
 # ---------------------------------------------------------------- the DEM's class sets
 def test_every_run_states_its_classes_and_their_rcp_cost(tmp_path, runner):
-    import json
+    from conftest import PAPER_CASE, render_paper_run
 
-    from conftest import PAPER_CASE
-
-    from packcli.cli import main
-
-    out = tmp_path / "r"
-    res = runner.invoke(main, ["render", str(PAPER_CASE), "--experiment", "tap", "--mixture", "5:3",
-                               "--resolution", "quick", "-o", str(out)])
-    assert res.exit_code == 0, res.output
-    assert "size classes (one size per powder, its D50): S 1: 18.9 um (n 100 %); L 1: 74.7 um" in res.output
-    assert "the classes cost 7.8 points" in res.output
-    meta = json.loads((out / "meta.json").read_text())["size_classes"]
+    output, meta = render_paper_run(runner, tmp_path / "r", "tap", "5:3")
+    assert "size classes (one size per powder, its D50): S 1: 18.9 um (n 100 %); L 1: 74.7 um" in output
+    assert "the classes cost 7.8 points" in output
+    meta = meta["size_classes"]
     # the same numbers as the rcp model of the DEM's class set and of the PSD
     from packcli.case.loader import load_case
     from packcli.models.registry import parse_model
