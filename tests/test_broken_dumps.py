@@ -138,3 +138,15 @@ def test_a_dump_that_fails_a_check_is_an_unphysical_run(tmp_path, finished):
     st = collect(RunStatus("x", "finished"), folder, meta, read_results)
     assert st.status == "failed" and st.failure == "unphysical" and "more than once" in st.message
     assert st.result == {} and not (folder / "result.json").exists()
+
+
+def test_a_periodic_centre_just_past_a_side_is_not_outside():
+    """Between neighbour-list rebuilds LIGGGHTS leaves an atom up to half the skin beyond a
+    periodic side (measured in frictionless runs); only a centre more than a radius past is out."""
+    from packcli.analysis.checks import Unphysical, check_inside
+
+    x, y, z, r = [0.0, 1.0004, -0.5], [0.0, 0.2, -1.0003], [0.5, 0.5, 0.5], [0.1, 0.1, 0.1]
+    check_inside(x, y, z, r, kind="periodic", half_width=1.0, floor=0.0, top=2.0, where="t")
+    with pytest.raises(Unphysical, match="1 particles outside"):
+        check_inside(x + [1.3], y + [0.0], z + [0.5], r + [0.1], kind="periodic", half_width=1.0, floor=0.0,
+                     top=2.0, where="t")

@@ -63,7 +63,11 @@ def check_inside(x, y, z, r, *, kind: str, half_width: float, floor: float, top:
     if kind == "cylinder":
         out_side = np.hypot(x, y) + r > half_width + slack
     elif kind == "periodic":
-        out_side = (np.abs(x) > half_width * (1 + 1e-6)) | (np.abs(y) > half_width * (1 + 1e-6))
+        # LIGGGHTS maps an atom back into a periodic cell only when it rebuilds the neighbour
+        # lists, so a dump may hold centres up to half the skin (half the smallest diameter, the
+        # decks' `neighbor`) beyond a side: found in frictionless runs, 2 of 2,227 at 1e-7 m out
+        beyond = half_width + r
+        out_side = (np.abs(x) > beyond) | (np.abs(y) > beyond)
     else:  # the box of a funnel run: LIGGGHTS removes a particle whose centre leaves it
         out_side = (np.abs(x) > half_width) | (np.abs(y) > half_width) | (z < floor) | (z > top)
         slack = np.inf

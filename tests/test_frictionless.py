@@ -1,0 +1,42 @@
+"""The DEM against hard-sphere theory (fast): frictionless, cohesionless spheres poured into the
+side-periodic cell settle near the random close packing of their own size classes (Farr-Groot,
+`rcp:classes=`). The table with more seeds, a wider cell and size ratio 3.9 is
+benchmarks/frictionless_check.py (docs/results/frictionless.csv)."""
+
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from packcli.particles.rcp import MONOSIZED_RCP, rcp_fraction
+
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from frictionless_check import frictionless  # noqa: E402
+
+pytestmark = pytest.mark.liggghts
+
+
+def bed(dem_runs, dem_case, mixture):
+    s = frictionless(dem_case.dem, 6.0, 6.0)
+    changed = {k: getattr(s, k) for k in ("container", "container_diameters", "bed_height_diameters",
+                                           "max_settle_time_s")}
+    r, st = dem_runs("fill", mixture, effects={"rolling_resistance": {"coefficient": 0.0}},
+                     contact=s.contact, **changed)
+    assert st.ok, (st.failure, st.message)
+    d = np.array([c.diameter_m for c in r.setup.classes])
+    w = np.array([c.mass_fraction for c in r.setup.classes])
+    return st.result, rcp_fraction(d, w / d**3)
+
+
+def test_frictionless_spheres_of_one_size_pack_near_rcp(dem_runs, dem_case):
+    res, rcp = bed(dem_runs, dem_case, "0:1")
+    assert rcp == pytest.approx(MONOSIZED_RCP, abs=1e-3)
+    assert 0.62 < res["bulk_pf"] < 0.655
+
+
+def test_frictionless_bidisperse_spheres_pack_near_their_rcp(dem_runs, dem_case):
+    mono, _ = bed(dem_runs, dem_case, "0:1")
+    res, rcp = bed(dem_runs, dem_case, "1:1")
+    assert abs(res["bulk_pf"] - rcp) < 0.015  # within 1.5 points of the same classes' RCP
+    assert res["bulk_pf"] > mono["bulk_pf"]  # and denser than one size, as the RCP says
