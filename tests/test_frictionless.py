@@ -17,8 +17,13 @@ from frictionless_check import frictionless  # noqa: E402
 pytestmark = pytest.mark.liggghts
 
 
+# 8 diameters wide and tall: in a cell 6 wide the same spheres crystallised on the floor (bulk PF
+# 0.694, measured), a cell commensurate with close-packed layers
+WIDTH = 8.0
+
+
 def bed(dem_runs, dem_case, mixture):
-    s = frictionless(dem_case.dem, 6.0, 6.0)
+    s = frictionless(dem_case.dem, WIDTH, WIDTH)
     changed = {k: getattr(s, k) for k in ("container", "container_diameters", "bed_height_diameters",
                                            "max_settle_time_s")}
     r, st = dem_runs("fill", mixture, effects={"rolling_resistance": {"coefficient": 0.0}},
