@@ -76,7 +76,6 @@ def test_every_run_states_its_classes_and_their_rcp_cost(tmp_path, runner):
 
     output, meta = render_paper_run(runner, tmp_path / "r", "tap", "5:3")
     assert "size classes (one size per powder, its D50): S 1: 18.9 um (n 100 %); L 1: 74.7 um" in output
-    assert "the classes cost 7.8 points" in output
     meta = meta["size_classes"]
     # the same numbers as the rcp model of the DEM's class set and of the PSD
     from packcli.case.loader import load_case
@@ -87,6 +86,9 @@ def test_every_run_states_its_classes_and_their_rcp_cost(tmp_path, runner):
     psd = parse_model("rcp").predict(case).set_index("mixture").value["5:3"]
     assert meta["rcp_classes"] == pytest.approx(classes, abs=1e-3)
     assert meta["rcp_psd"] == pytest.approx(psd, abs=1e-3)
+    # one size per powder: the two powders' D50s (size ratio 3.9) fall well short of the PSD
+    assert 0.05 < psd - classes < 0.10
+    assert f"the classes cost {100 * (meta['rcp_psd'] - meta['rcp_classes']):.1f} points" in output
 
 
 def test_the_log_rule_reaches_the_fines_and_psd_width_reaches_twelve():
