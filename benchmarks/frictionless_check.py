@@ -23,14 +23,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-import numpy as np  # noqa: E402
 
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.dem.experiments import read_results  # noqa: E402
 from packcli.dem.profile import Profile  # noqa: E402
 from packcli.dem.render import render  # noqa: E402
 from packcli.dem.runner import execute  # noqa: E402
-from packcli.dem.setup import build_setup  # noqa: E402
+from packcli.dem.setup import build_setup, class_sizes  # noqa: E402
 from packcli.effects import EFFECTS  # noqa: E402
 from packcli.particles.rcp import rcp_fraction  # noqa: E402
 from tables import print_and_write  # noqa: E402
@@ -54,9 +53,7 @@ def ratio_case(tmp: Path, coarse_um: float, ratio: float) -> Path:
 
 
 def class_rcp(setup) -> float:
-    d = np.array([c.diameter_m for c in setup.classes])
-    w = np.array([c.mass_fraction for c in setup.classes])
-    return rcp_fraction(d, w / d**3)
+    return rcp_fraction(*class_sizes(setup.classes, 1.0))  # RCP is scale-free
 
 
 def main():

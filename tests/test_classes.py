@@ -4,7 +4,7 @@ close packing, and the choice of the cheapest set within an RCP error."""
 import numpy as np
 import pytest
 
-from packcli.particles.classes import choose_classes, class_cost, class_set, evaluate, number_fractions
+from packcli.particles.classes import choose_classes, class_cost, class_set, evaluate
 from packcli.particles.psd import LogNormal, Monodisperse
 from packcli.particles.rcp import MONOSIZED_RCP, number_grid, rcp_fraction
 
@@ -64,9 +64,7 @@ def test_the_cheapest_set_within_an_rcp_error():
         choose_classes(S, 0.0005, max_k=3)
 
 
-def test_number_fractions_and_cost():
-    nf = number_fractions([10.0, 20.0], [0.5, 0.5])
-    assert nf == pytest.approx([8 / 9, 1 / 9])
+def test_class_cost():
     assert class_cost([10.0], [1.0]) == pytest.approx(1.0 / (np.pi / 6 * 1000.0) / 10.0)
 
 

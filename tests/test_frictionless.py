@@ -5,10 +5,10 @@ benchmarks/frictionless_check.py (docs/results/frictionless.csv)."""
 
 import sys
 
-import numpy as np
 import pytest
 from conftest import ROOT
 
+from packcli.dem.setup import class_sizes
 from packcli.particles.rcp import MONOSIZED_RCP, rcp_fraction
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -29,9 +29,7 @@ def bed(dem_runs, dem_case, mixture):
     r, st = dem_runs("fill", mixture, effects={"rolling_resistance": {"coefficient": 0.0}},
                      contact=s.contact, **changed)
     assert st.ok, (st.failure, st.message)
-    d = np.array([c.diameter_m for c in r.setup.classes])
-    w = np.array([c.mass_fraction for c in r.setup.classes])
-    return st.result, rcp_fraction(d, w / d**3)
+    return st.result, rcp_fraction(*class_sizes(r.setup.classes, 1.0))
 
 
 def test_frictionless_spheres_of_one_size_pack_near_rcp(dem_runs, dem_case):

@@ -88,6 +88,15 @@ def particle_classes(case, mixture_label: str, settings: DemSettings, classes_pe
 REPORT_RODS = 5000  # the classes' RCP as each run reports it: within 5e-4 of 20,000 rods (tests/test_rcp.py)
 
 
+def class_sizes(classes, size_scale: float):
+    """(real diameters in um, number weights) of a run's particle classes: what the rcp model, a
+    run's class report and the frictionless check pack."""
+    import numpy as np
+
+    d = np.array([c.diameter_m for c in classes]) / size_scale * 1e6
+    return d, np.array([c.mass_fraction for c in classes]) / d**3
+
+
 def class_report(case, mixture_label: str, classes, settings: DemSettings) -> dict:
     """What a run's size classes are and what they cost in random close packing: per powder the
     number of classes, their diameters (real, um) and number fractions; the RCP of the run's
@@ -95,18 +104,16 @@ def class_report(case, mixture_label: str, classes, settings: DemSettings) -> di
     import numpy as np
 
     mix = case.mixtures[mixture_label]
-    d = np.array([c.diameter_m for c in classes]) / settings.size_scale * 1e6
-    w = np.array([c.mass_fraction for c in classes])
+    d, n = class_sizes(classes, settings.size_scale)
     names = list(case.powders)
     psd_d, psd_n = mixture_grid([case.powders[n].psd for n in names], [mix.fraction(n) for n in names])
     powders = {}
     for name in dict.fromkeys(c.powder for c in classes):
         sel = np.array([c.powder == name for c in classes])
-        n = w[sel] / d[sel] ** 3
         powders[name] = {"classes": int(sel.sum()), "diameters_um": [round(float(x), 4) for x in d[sel]],
-                         "number_fractions": [round(float(x), 6) for x in n / n.sum()]}
+                         "number_fractions": [round(float(x), 6) for x in n[sel] / n[sel].sum()]}
     return {"rule": settings.class_rule, "cut": list(settings.psd_quantiles), "powders": powders,
-            "rcp_classes": rcp_fraction(d, w / d**3, REPORT_RODS), "rcp_psd": rcp_fraction(psd_d, psd_n, REPORT_RODS)}
+            "rcp_classes": rcp_fraction(d, n, REPORT_RODS), "rcp_psd": rcp_fraction(psd_d, psd_n, REPORT_RODS)}
 
 
 def resolution_classes(case, mixture_label: str, resolution: str, settings: DemSettings | None = None):

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 
 from ..errors import InputError
 from ..particles.rcp import DEFAULT_RODS, mixture_grid, rcp_fraction
@@ -68,15 +67,13 @@ class RCPModel:
                                     lo, hi, self.min_um)
             except ValueError as e:
                 raise InputError(f"rcp: {e}", field="--model") from None
-        from ..dem.setup import particle_classes, resolution_classes
+        from ..dem.setup import class_sizes, particle_classes, resolution_classes
 
         if self.classes in CLASS_SETS:
             cls = resolution_classes(case, label, self.classes)
         else:
             cls = particle_classes(case, label, case.dem, int(self.classes))
-        d = np.array([c.diameter_m for c in cls]) / case.dem.size_scale * 1e6
-        w = np.array([c.mass_fraction for c in cls])
-        return d, w / d**3
+        return class_sizes(cls, case.dem.size_scale)
 
     def predict(self, case):
         recs = []

@@ -51,11 +51,6 @@ def class_set(psd, k: int, lo: float, hi: float, rule: str = "volume"):
     return np.array(diam), vol / vol.sum()
 
 
-def number_fractions(diameters, volume_fractions) -> np.ndarray:
-    n = np.asarray(volume_fractions, float) / np.asarray(diameters, float) ** 3
-    return n / n.sum()
-
-
 def class_cost(diameters, volume_fractions) -> float:
     """Relative particle-steps of one bed volume: particles per um^3 of solid / smallest d (um)."""
     d = np.asarray(diameters, float)
