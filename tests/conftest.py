@@ -7,6 +7,16 @@ PAPER_CASE = ROOT / "cases" / "fe-amorphous-bimodal"
 DATA = Path(__file__).resolve().parent / "data"
 
 
+@pytest.fixture(scope="session", autouse=True)
+def probe_cache(tmp_path_factory):
+    """The speed probe's cache (packcli/dem/cost.py) of this test session: probed once, and never
+    in the user's own cache."""
+    import os
+
+    os.environ["PACKCLI_CACHE_DIR"] = str(tmp_path_factory.mktemp("packcli-cache"))
+    return Path(os.environ["PACKCLI_CACHE_DIR"])
+
+
 @pytest.fixture(scope="session")
 def paper_case():
     from packcli.case.loader import load_case

@@ -510,18 +510,25 @@ def analyse(folder, as_json):
 @click.option("--scheduler", default=None, help="dask scheduler address (tcp://host:8786); none = a local cluster.")
 @click.option("--model", "model_name", default="baseline", show_default=True,
               help="DEM model: CASE/models/NAME.toml (baseline = the case's [dem] table).")
+@click.option("--dry-run", is_flag=True,
+              help="Run nothing: print every run's particles, steps and forecast wall time on this machine.")
 @json_option
 @interruptible
 @handle_errors
 def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force, timeout_s, quiet, executor, scheduler,
-          model_name, as_json):
+          model_name, dry_run, as_json):
     """Render, run (cached) and analyse DEM runs over the case's mixtures; writes results.csv that
     `packcli compare CASE --model dem` reads."""
-    from .workflows import run_sweep
+    from .workflows import run_dry_sweep, run_sweep
 
-    prog = Progress(quiet)
     if scheduler and executor != "dask":
         raise PackcliClickError(InputError("--scheduler goes with --executor dask", field="--scheduler"))
+    if dry_run:
+        _, plan = run_dry_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
+                                mpi=mpi, force=force, model=model_name)
+        _print_dry_run(plan, as_json)
+        return
+    prog = Progress(quiet)
     c, res = run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs, mpi=mpi,
                        force=force, timeout_s=timeout_s, on_event=prog.run_done, executor=executor, scheduler=scheduler,
                        model=model_name)
@@ -538,8 +545,47 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
                 click.echo(f"  {r.mixture:<6} {r.observable:<14} {r.value:.4f}{sem}  (n={r.n})")
         for r in res.failed:
             click.echo(f"  FAILED {_status_line(r)}")
+        if res.forecast_wall_s is not None and any(not r.cached for r in res.runs):
+            click.echo(f"wall time {_seconds(res.wall_time_s)}, forecast {_seconds(res.forecast_wall_s)} "
+                       "(both in the manifest, per run)")
     if res.failed and len(res.failed) == len(res.runs):
         sys.exit(1)
+
+
+def _seconds(s) -> str:
+    if s is None or s != s:
+        return "unknown"
+    if s < 120:
+        return f"{s:.3g} s"
+    return f"{s / 60:.3g} min" if s < 7200 else f"{s / 3600:.3g} h"
+
+
+def _print_dry_run(plan, as_json: bool):
+    from dataclasses import asdict
+
+    p = plan.probe
+    if as_json:
+        _dump({"folder": str(plan.folder), "jobs": plan.jobs, "probe": asdict(p) if p else None,
+               "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
+               "wall_time_cap_s": plan.wall_cap_s,
+               "runs": [{**asdict(f), "cached": f.run_id in plan.cached} for f in plan.forecasts]})
+        return
+    click.echo(f"{'run':<34} {'particles':>9} {'steps':>9} {'cap':>9} {'forecast':>10} {'at most':>10}  basis")
+    for f in plan.forecasts:
+        done = f.run_id in plan.cached
+        click.echo(f"{f.run_id[:34]:<34} {f.particles:>9} {f.steps:>9.3g} {f.steps_cap:>9.3g} "
+                   f"{'cached' if done else _seconds(f.wall_s):>10} {'' if done else _seconds(f.wall_cap_s):>10}  "
+                   f"{f.basis}")
+    todo = plan.to_run
+    work = sum(f.particles * f.steps for f in todo)
+    click.echo(f"{len(plan.forecasts)} runs, {len(todo)} to run ({len(plan.cached)} done), {work:.3g} particle-steps "
+               f"expected; on {plan.jobs} job(s): {_seconds(plan.wall_s)} expected, at most {_seconds(plan.wall_cap_s)} "
+               "(every stage to its time cap)")
+    if p is None:
+        click.echo(f"no wall-time forecast: {plan.probe_error}")
+    else:
+        click.echo(f"priced at {p.particle_steps_per_s:.3g} particle-steps/s + {p.startup_s:.2g} s start-up per run "
+                   f"(probe of {p.measured}{', cached in ' + p.cache_file if p.cached else ''})")
 
 
 if __name__ == "__main__":  # pragma: no cover

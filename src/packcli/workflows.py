@@ -252,6 +252,17 @@ def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", re
                                  scheduler=scheduler, settings=m.settings, model=m.name)
 
 
+def run_dry_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
+                  force=False, model="baseline"):
+    from .dem import sweep
+    from .dem.models import load_model
+
+    case = load_case(case_path)
+    m = load_model(case, model)
+    return case, sweep.dry_run(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
+                               mpi=mpi, settings=m.settings, model=m.name, force=force)
+
+
 # ---------------------------------------------------------------- the validation loop
 def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
                  measurement_files=None, out_dir=None):

@@ -38,6 +38,8 @@ from .run_folder import INPUT_CAP, PID_FILE, RESULT_FILE, STATUS_FILE
 RETRY = {"binary_missing", "timeout"}
 _CHUNK = re.compile(r"^PACKCLI chunk (\S+) (\d+) (\S+) (\d+)", re.M)
 _MARK = re.compile(r"^PACKCLI (settled|not_settled) (\S+) (\d+) (\S+)", re.M)
+# LIGGGHTS' summary of every `run` command: its CPU loop time, steps and atoms
+_LOOP = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.M)
 
 
 @dataclass
@@ -51,6 +53,11 @@ class RunStatus:
     cached: bool = False
     stages_settled: list = field(default_factory=list)
     stages_not_settled: list = field(default_factory=list)
+    # the work done, from LIGGGHTS' own loop summaries (what cost forecasts are checked against)
+    steps: int = 0
+    particle_steps: float = 0.0
+    loop_time_s: float = 0.0
+    stage_chunks: dict = field(default_factory=dict)  # settle stage -> chunks it ran
     whitelist_warnings: list = field(default_factory=list)
     log_tail: list = field(default_factory=list)
     result: dict = field(default_factory=dict)
@@ -210,10 +217,35 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
         st.message = f"killed after {timeout_s:g} s of wall-clock time (the whole process group)"
     st.stages_settled = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "settled"]
     st.stages_not_settled = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "not_settled"]
+    st.steps, st.particle_steps, st.loop_time_s = work_done(stdout)
+    st.stage_chunks = stage_chunks(stdout)
     st.whitelist_warnings = sorted(set(re.findall(r"^.*not located in any whitelist.*$", stdout, re.M)))
     st.log_tail = _tail(stdout)
     st.wall_time_s = time.monotonic() - t0
     return st
+
+
+def work_done(stdout: str) -> tuple[int, float, float]:
+    """(steps, particle-steps, loop seconds) summed over the `run` commands LIGGGHTS finished."""
+    steps = particle_steps = loop_s = 0
+    for m in _LOOP.finditer(stdout):
+        try:
+            t = float(m.group(1))
+        except ValueError:
+            continue
+        if math.isfinite(t) and t >= 0:
+            steps += int(m.group(3))
+            particle_steps += int(m.group(3)) * int(m.group(4))
+            loop_s += t
+    return steps, float(particle_steps), loop_s
+
+
+def stage_chunks(stdout: str) -> dict:
+    """How many settle chunks each stage ran (the settle gate prints one line per chunk)."""
+    out: dict = {}
+    for m in _CHUNK.finditer(stdout):
+        out[m.group(1)] = out.get(m.group(1), 0) + 1
+    return out
 
 
 def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:

@@ -28,10 +28,11 @@ from ..case.dem_table import RESOLUTIONS
 from ..case.validate import slug
 from ..errors import InputError, PackcliError
 from ..fileio import dumps, write_text
+from .cost import ProbeFailed, forecast, makespan, probe, work_history
 from .experiments import EXPERIMENTS, experiment, read_results
 from .profile import Profile
 from .render import render
-from .runner import execute
+from .runner import RETRY, execute, load_status
 from .setup import build_setup
 
 
@@ -42,9 +43,41 @@ class SweepResult:
     results: pd.DataFrame
     planned: list = field(default_factory=list)
 
+    forecasts: dict = field(default_factory=dict)  # run_id -> Forecast (empty without a probe)
+    forecast_wall_s: float | None = None
+    wall_time_s: float = 0.0
+
     @property
     def failed(self):
         return [r for r in self.runs if not r.ok]
+
+
+@dataclass
+class DryRun:
+    """What a sweep would run and cost, before it runs (nothing is written to the case)."""
+
+    folder: Path
+    forecasts: list  # Forecast, one per run of the plan
+    cached: set  # run_ids already done (a sweep would not run them again)
+    probe: object  # cost.Probe, or None when LIGGGHTS could not be probed
+    probe_error: str
+    jobs: int
+
+    @property
+    def to_run(self):
+        return [f for f in self.forecasts if f.run_id not in self.cached]
+
+    @property
+    def wall_s(self) -> float | None:
+        if self.probe is None:
+            return None
+        return makespan([f.wall_s for f in self.to_run], self.jobs)
+
+    @property
+    def wall_cap_s(self) -> float | None:
+        if self.probe is None:
+            return None
+        return makespan([f.wall_cap_s for f in self.to_run], self.jobs)
 
 
 def sweep_dir(case, model: str, resolution: str) -> Path:
@@ -74,6 +107,39 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
     return out
 
 
+def is_done(runs_dir: Path, run_id: str) -> bool:
+    """A run a sweep would take from its folder instead of running it."""
+    old = load_status(Path(runs_dir) / run_id)
+    return old is not None and old.failure not in RETRY
+
+
+def price(case, rendered, profile: Profile):
+    """(forecast per run_id, the probe or None, why not): a probe that cannot run leaves the
+    particles and steps known and the seconds unknown."""
+    try:
+        p, why = probe(profile), ""
+    except ProbeFailed as exc:
+        p, why = None, str(exc)
+    history = work_history(case)
+    return {r.run_id: forecast(r, history, p) for r in rendered}, p, why
+
+
+def dry_run(case, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1, settings=None,
+            model="baseline", force=False, seed_offset=0) -> DryRun:
+    """Plan a sweep and price it: every run's particles, steps and forecast wall time."""
+    profile = Profile.from_env(mpi)
+    try:
+        version = profile.version()
+    except Exception:  # binary missing: the plan is still rendered and counted
+        version = "unknown"
+    rendered = plan(case, experiments, mixtures, resolution=resolution, replicates=replicates, mpi=mpi,
+                    settings=settings, model=model, version=version, seed_offset=seed_offset)
+    folder = sweep_dir(case, model, resolution)
+    prices, p, why = price(case, rendered, profile)
+    done = set() if force else {r.run_id for r in rendered if is_done(folder / "runs", r.run_id)}
+    return DryRun(folder, [prices[r.run_id] for r in rendered], done, p, why, int(jobs))
+
+
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
               force=False, timeout_s=3600.0, settings=None, model="baseline", on_event=None,
               executor: str = "local", scheduler: str | None = None, seed_offset: int = 0) -> SweepResult:
@@ -93,8 +159,9 @@ def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default"
         for name in TABLE_COLUMNS:  # the tables this sweep will update must be readable before it runs
             if (folder / name).exists() or (folder / name).is_symlink():
                 read_table(folder / name)
+        prices, _, _ = price(case, rendered, profile)
         return _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model,
-                           jobs, force, timeout_s, on_event, executor, scheduler)
+                           jobs, force, timeout_s, on_event, executor, scheduler, prices)
 
 
 def make_folder(path: Path):
@@ -181,13 +248,18 @@ def _run_dask(rendered, runs_dir, timeout_s, force, mpi, scheduler, jobs, status
 
 
 def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model, jobs, force,
-                timeout_s, on_event, executor="local", scheduler=None):
+                timeout_s, on_event, executor="local", scheduler=None, prices=None):
+    prices = prices or {}
+    todo = [r for r in rendered if force or not is_done(runs_dir, r.run_id)]
+    forecast_wall = (makespan([prices[r.run_id].wall_s for r in todo], jobs)
+                     if all(prices.get(r.run_id) and prices[r.run_id].wall_s is not None for r in todo) else None)
     statuses = {}
     cancel = threading.Event()
     t0 = time.monotonic()
     if executor == "dask":
         _run_dask(rendered, runs_dir, timeout_s, force, profile.mpi, scheduler, jobs, statuses, on_event)
-        return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0)
+        return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
+                             forecast_wall)
 
     def one(r):
         return execute(r, runs_dir, profile=profile, timeout_s=timeout_s, force=force, read_results=read_results,
@@ -208,22 +280,34 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
-    return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0)
+    return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
+                         forecast_wall)
 
 
-def _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0):
+def _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
+                  forecast_wall):
     runs = [statuses[r.run_id] for r in rendered]
-    table = merge_runs(folder / "runs.csv", runs_table(rendered, runs))
+    table = merge_runs(folder / "runs.csv", runs_table(rendered, runs, prices))
     results = aggregate(table)
     write_text(folder / "runs.csv", table.to_csv(index=False, float_format="%.6g"))
     write_text(folder / "results.csv", results.to_csv(index=False, float_format="%.6g"))
+    wall = time.monotonic() - t0
     manifest = {"case": case.id, "model": model, "resolution": resolution, "packcli_version": __version__,
-                "liggghts_version": version, "experiments": list(experiments), "wall_time_s": time.monotonic() - t0,
+                "liggghts_version": version, "experiments": list(experiments), "wall_time_s": wall,
+                "forecast_wall_s": forecast_wall,
                 "runs": [{"run_id": r.run_id, "experiment": r.meta["experiment"], "mixture": r.meta["mixture"],
                           "seed": r.meta["seed"], "status": s.status, "failure": s.failure, "cached": s.cached,
-                          "folder": str(Path("runs") / r.run_id)} for r, s in zip(rendered, runs)]}
+                          "folder": str(Path("runs") / r.run_id), **_cost_fields(prices.get(r.run_id), s)}
+                         for r, s in zip(rendered, runs)]}
     write_text(folder / "manifest.json", dumps(manifest))
-    return SweepResult(folder, runs, results, rendered)
+    return SweepResult(folder, runs, results, rendered, prices, forecast_wall, wall)
+
+
+def _cost_fields(fc, st) -> dict:
+    """Forecast and measured side by side (a cached run's measurement is from when it ran)."""
+    return {"particles_forecast": fc.particles if fc else None, "steps_forecast": fc.steps if fc else None,
+            "steps_cap": fc.steps_cap if fc else None, "wall_time_forecast_s": fc.wall_s if fc else None,
+            "steps": st.steps, "particle_steps": st.particle_steps, "wall_time_s": st.wall_time_s}
 
 
 # the columns of a sweep folder's tables that packcli reads back
@@ -265,12 +349,15 @@ def merge_runs(path: Path, table: pd.DataFrame) -> pd.DataFrame:
     return pd.concat([prev[keep], table], ignore_index=True) if any(keep) else table
 
 
-def runs_table(rendered, runs) -> pd.DataFrame:
+def runs_table(rendered, runs, prices=None) -> pd.DataFrame:
     rows = []
     for r, s in zip(rendered, runs):
+        fc = (prices or {}).get(r.run_id)
         row = {"run_id": r.run_id, "experiment": r.meta["experiment"], "mixture": r.meta["mixture"],
                "seed": r.meta["seed"], "status": s.status, "failure": s.failure or "", "message": s.message,
-               "wall_time_s": s.wall_time_s, "cached": s.cached,
+               "wall_time_s": s.wall_time_s,
+               "wall_time_forecast_s": fc.wall_s if fc and fc.wall_s is not None else math.nan,
+               "steps": s.steps, "steps_forecast": fc.steps if fc else math.nan, "cached": s.cached,
                "whitelist_warning": bool(s.whitelist_warnings)}
         for k in ("bulk_pf", "tap_pf", "bulk_core_pf", "tap_core_pf", "repose_deg", "hausner_ratio", "carr_index",
                   "levelling_points", "particles", "passed_fraction"):

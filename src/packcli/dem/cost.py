@@ -1,0 +1,242 @@
+"""What a run will cost before it runs: particles, steps and a wall-time forecast.
+
+* Steps: every settle stage runs in chunks of ``chunk_steps`` until its gate closes, at most
+  ``max_chunks`` (the time cap). How many chunks a stage takes is not known before it runs; the
+  prior is the median measured on the project's DEM test runs (PRIOR_FALLS), and once the case
+  has HISTORY_MIN finished runs of an experiment, the prior is scaled by the median ratio of
+  their measured particle-steps (status.json) to what the prior said for them. The cap is
+  printed beside it: the most a run can take.
+* Seconds: particle-steps over this machine's measured particle-steps per second, plus the
+  start-up time of one LIGGGHTS run. Both come from a probe: a real fill deck of one sphere size
+  (packcli/dem/probe/case.toml, ~1,400 spheres, cut after PROBE_CHUNKS chunks), run once per
+  machine, binary and MPI size and cached (PACKCLI_CACHE_DIR, else $XDG_CACHE_HOME/packcli, else
+  ~/.cache/packcli). A probe on a busy machine prices every later forecast slow: delete the cache
+  file to measure again.
+* A sweep's wall time: the runs packed onto ``jobs`` slots, largest first (LPT scheduling).
+
+Measured forecast against measured wall time: benchmarks/forecast_check.py (docs/results/forecast.csv).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import platform
+import re
+import statistics
+import tempfile
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+from ..constants import GRAVITY
+from ..errors import PackcliError
+from ..fileio import CONFIG_CAP, dumps, read_regular, write_text
+from .profile import Profile
+from .render import render
+from .runner import run_in_folder
+from .setup import build_setup
+
+# How long a settle stage runs, in units of the pour's fall time sqrt(2 z_top / g) (z_top: the
+# top of the insertion region): the medians over the project's DEM test runs on LIGGGHTS 3.8
+# (514 finished runs of tests/data/dem_case, 2026-12-15; 10th-90th percentiles about -30 % /
+# +60 %). In fall times rather than chunks because a chunk is sqrt(d_max / g) long: a bed of fine
+# particles in a case's one apparatus takes more chunks to settle (measured on the paper case's
+# S bed: 1.7x the chunks of its L-rich beds).
+PRIOR_FALLS = {("fill", "fill"): 2.3, ("tap", "fill"): 2.1, ("tap", "tap"): 2.1, ("repose", "heap"): 5.5}
+PRIOR_FALLBACK = 3.0
+HISTORY_MIN = 3  # runs of a stage before the case's own history replaces the prior
+PROBE_CHUNKS = 30
+PROBE_CASE = Path(__file__).resolve().parent / "probe" / "case.toml"
+PROBE_TIMEOUT_S = 120.0  # the probe takes ~2 s here; a binary that hangs must not hold a sweep
+
+
+class ProbeFailed(PackcliError):
+    """The probe run did not give a speed (no binary, a crash)."""
+
+
+@dataclass
+class Probe:
+    particle_steps_per_s: float
+    startup_s: float  # wall time of a run beyond its loop time (start, insertion, output)
+    particles: int
+    steps: int
+    wall_time_s: float
+    measured: str  # UTC date and time of the probe
+    cache_file: str = ""
+    cached: bool = False
+
+
+@dataclass
+class Forecast:
+    run_id: str
+    experiment: str
+    mixture: str
+    seed: int
+    particles: int
+    dt: float
+    chunk_steps: int
+    stages: int
+    steps: int  # expected
+    steps_cap: int  # the time caps of every stage
+    wall_s: float | None  # expected, None without a probe
+    wall_cap_s: float | None
+    basis: str  # where the expected chunks came from
+
+
+def stage_kind(stage: str) -> str:
+    """tap1, tap2 ... -> tap: the stages whose lengths are alike."""
+    return re.sub(r"\d+$", "", stage)
+
+
+def fall_time(geometry: dict) -> float:
+    """The pour's fall time from the top of the insertion region to the floor (s)."""
+    return math.sqrt(2.0 * float(geometry["insert_z_hi_m"]) / GRAVITY)
+
+
+def prior_steps(experiment: str, stages: list[str], chunk_steps: int, max_chunks: int, dt: float,
+                geometry: dict) -> int:
+    """The steps of a run whose every stage takes its prior time (whole chunks, within its cap)."""
+    chunks_per_fall = fall_time(geometry) / (chunk_steps * dt)
+    return 1 + sum(min(max(1, math.ceil(PRIOR_FALLS.get((experiment, stage_kind(s)), PRIOR_FALLBACK)
+                                        * chunks_per_fall)), max_chunks) * chunk_steps for s in stages)
+
+
+def work_history(case) -> dict:
+    """experiment -> the measured particle-steps of each recorded finished run of the case over
+    what the prior forecast it (its estimated particles x prior_steps). The ratio carries what the
+    prior cannot know: how fast this case's beds settle and, for a heap, how many particles leave
+    the plate. Unreadable or foreign files are skipped: history only informs a forecast."""
+    from .experiments import experiment as experiment_named
+
+    out: dict = {}
+    root = Path(case.results_dir()) / "dem"
+    if not root.is_dir():
+        return out
+    for status in root.glob("*/*/runs/*/status.json"):
+        try:
+            if status.is_symlink() or status.parent.is_symlink():
+                continue
+            st = json.loads(read_regular(status, CONFIG_CAP))
+            if st.get("status") != "finished" or not st.get("particle_steps"):
+                continue
+            meta = json.loads(read_regular(status.parent / "meta.json", CONFIG_CAP))
+            name = str(meta["experiment"])
+            stages = experiment_named(name).stages(meta["protocol"])
+            prior = int(meta["estimated_particles"]) * prior_steps(name, stages, int(meta["chunk_steps"]),
+                                                                   int(meta["max_chunks"]), float(meta["dt"]),
+                                                                   meta["geometry"])
+            ratio = float(st["particle_steps"]) / prior
+            if math.isfinite(ratio) and ratio > 0:
+                out.setdefault(name, []).append(ratio)
+        except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError, PackcliError):
+            continue
+    return out
+
+
+def forecast(rendered, history: dict, probe: Probe | None) -> Forecast:
+    """The run's expected steps (its prior, scaled by the case's recorded runs of the same
+    experiment once there are HISTORY_MIN of them) and wall time, and the caps."""
+    from .experiments import experiment as experiment_named
+
+    setup = rendered.setup
+    stages = experiment_named(setup.experiment).stages(setup.protocol)
+    steps = prior_steps(setup.experiment, stages, setup.chunk_steps, setup.max_chunks, setup.dt, setup.geometry)
+    steps_cap = 1 + len(stages) * setup.max_chunks * setup.chunk_steps
+    seen = history.get(setup.experiment, [])
+    basis = "prior"
+    if len(seen) >= HISTORY_MIN:
+        k = statistics.median(seen)
+        steps = min(steps * k, steps_cap)
+        basis = f"x{k:.2f}, {len(seen)} runs of the case"
+    n_particles = int(setup.estimated_particles)
+    wall = wall_cap = None
+    if probe is not None:
+        wall = probe.startup_s + n_particles * steps / probe.particle_steps_per_s
+        wall_cap = probe.startup_s + n_particles * steps_cap / probe.particle_steps_per_s
+    return Forecast(rendered.run_id, setup.experiment, setup.mixture, setup.seed, n_particles, setup.dt,
+                    setup.chunk_steps, len(stages), int(round(steps)), int(steps_cap), wall, wall_cap, basis)
+
+
+def makespan(seconds: list[float], jobs: int) -> float:
+    """The wall time of runs packed largest first onto ``jobs`` slots (LPT: within 4/3 of optimal)."""
+    slots = [0.0] * max(1, int(jobs))
+    for s in sorted(seconds, reverse=True):
+        i = slots.index(min(slots))
+        slots[i] += s
+    return max(slots) if seconds else 0.0
+
+
+def cache_dir() -> Path:
+    if os.environ.get("PACKCLI_CACHE_DIR"):
+        return Path(os.environ["PACKCLI_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "packcli"
+
+
+def _cpu_model() -> str:
+    try:
+        text = Path("/proc/cpuinfo").read_text(errors="replace")
+    except OSError:
+        return platform.processor()
+    m = re.search(r"^model name\s*:\s*(.+)$", text, re.M)
+    return m.group(1).strip() if m else platform.processor()
+
+
+def probe_key(profile: Profile, version: str) -> str:
+    """What the probe's speed depends on: the machine, the binary, its version and the MPI size."""
+    binary = Path(profile.binary()).resolve()
+    st = binary.stat()
+    parts = [platform.node(), _cpu_model(), str(binary), str(st.st_size), str(int(st.st_mtime)), version,
+             str(profile.mpi), PROBE_CASE.read_text()]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
+
+
+def probe(profile: Profile | None = None, *, refresh: bool = False) -> Probe:
+    """This machine's particle-steps per second: cached, else measured by one short real run."""
+    profile = profile or Profile.from_env()
+    try:
+        version = profile.version()
+        key = probe_key(profile, version)
+    except (PackcliError, OSError) as exc:
+        raise ProbeFailed(f"no speed probe: {exc}") from None
+    path = cache_dir() / f"probe-{key}.json"
+    if not refresh and path.is_file() and not path.is_symlink():
+        try:
+            data = json.loads(read_regular(path, CONFIG_CAP))
+            p = Probe(**{k: data[k] for k in ("particle_steps_per_s", "startup_s", "particles", "steps",
+                                              "wall_time_s", "measured")})
+            if math.isfinite(p.particle_steps_per_s) and p.particle_steps_per_s > 0 and p.startup_s >= 0:
+                return replace(p, cache_file=str(path), cached=True)
+        except (OSError, ValueError, KeyError, TypeError, PackcliError):
+            pass  # a garbled cache is measured again
+    p = measure_probe(profile, version)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write_text(path, dumps({**asdict(p), "cache_file": "", "cached": False}))
+        p.cache_file = str(path)
+    except OSError:
+        pass  # an unwritable cache only means the next forecast probes again
+    return p
+
+
+def measure_probe(profile: Profile, version: str) -> Probe:
+    from ..case.loader import load_case
+
+    case = load_case(PROBE_CASE)
+    setup = build_setup(case, "1", "fill", resolution="quick")
+    setup = replace(setup, max_chunks=PROBE_CHUNKS)
+    rendered = render(setup, version, model_name="probe")
+    with tempfile.TemporaryDirectory(prefix="packcli-probe-") as tmp:
+        folder = Path(tmp)
+        for name, content in rendered.files.items():
+            (folder / name).write_bytes(content)
+        st = run_in_folder(folder, rendered.run_id, profile=profile, timeout_s=PROBE_TIMEOUT_S,
+                           explode_limit=math.inf)
+    if st.failure or st.loop_time_s <= 0 or st.particle_steps <= 0:
+        raise ProbeFailed(f"the speed probe did not run: {st.failure or 'no loop time'} {st.message}".strip())
+    return Probe(st.particle_steps / st.loop_time_s, max(0.0, st.wall_time_s - st.loop_time_s),
+                 int(setup.estimated_particles), st.steps, st.wall_time_s,
+                 time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()))

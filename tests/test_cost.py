@@ -1,0 +1,184 @@
+"""What a run costs before it runs: the speed probe (a real LIGGGHTS run, cached), the steps
+forecast and its history, sweep --dry-run, and forecast beside measured in the manifest."""
+
+import json
+import math
+import re
+import shutil
+from types import SimpleNamespace
+
+import pytest
+
+from packcli.cli import main
+from packcli.dem.cost import PRIOR_FALLS, Probe, fall_time, forecast, makespan, prior_steps, probe, work_history
+from packcli.dem.runner import stage_chunks, work_done
+
+
+# ---------------------------------------------------------------- arithmetic, no LIGGGHTS
+def test_makespan_packs_largest_first():
+    assert makespan([], 2) == 0.0
+    assert makespan([5.0, 1.0, 1.0], 1) == 7.0  # one slot: the sum
+    assert makespan([5.0, 1.0, 1.0], 8) == 5.0  # enough slots: the longest run
+    # LPT's classic case: 3,3,2,2,2 on two slots gives 7 (the optimum is 6, within LPT's 4/3)
+    assert makespan([2.0, 3.0, 2.0, 3.0, 2.0], 2) == 7.0
+
+
+# a pour from 0.2 m: its fall time sqrt(2 z / g) = 0.2019 s, i.e. 20.19 chunks of 100 steps of 1e-4 s
+GEOMETRY = {"insert_z_hi_m": 0.2}
+
+
+def test_prior_steps_count_every_stage_in_fall_times_within_its_cap():
+    assert fall_time(GEOMETRY) == pytest.approx((2 * 0.2 / 9.81) ** 0.5)
+    chunks_per_fall = fall_time(GEOMETRY) / (100 * 1e-4)
+    fill = math.ceil(PRIOR_FALLS[("tap", "fill")] * chunks_per_fall)
+    tap = math.ceil(PRIOR_FALLS[("tap", "tap")] * chunks_per_fall)
+    # a tap run: the pour and three taps, plus the insertion step
+    assert prior_steps("tap", ["fill", "tap1", "tap2", "tap3"], 100, 1000, 1e-4, GEOMETRY) == 1 + 100 * (fill + 3 * tap)
+    assert prior_steps("repose", ["heap"], 100, 10, 1e-4, GEOMETRY) == 1 + 100 * 10  # a cap below the prior wins
+    # chunks twice as long: half as many, the same steps to within a chunk (a stage is a time, not a count)
+    assert prior_steps("fill", ["fill"], 200, 1000, 1e-4, GEOMETRY) == pytest.approx(
+        prior_steps("fill", ["fill"], 100, 1000, 1e-4, GEOMETRY), abs=200)
+
+
+def _rendered(experiment="repose", particles=1000, chunk_steps=100, max_chunks=500, protocol=None):
+    setup = SimpleNamespace(experiment=experiment, mixture="1:0", seed=1, estimated_particles=particles, dt=1e-4,
+                            chunk_steps=chunk_steps, max_chunks=max_chunks, protocol=protocol or {}, geometry=GEOMETRY)
+    return SimpleNamespace(run_id="r", setup=setup)
+
+
+def test_forecast_prices_particle_steps_at_the_probe_speed():
+    p = Probe(particle_steps_per_s=1e6, startup_s=0.5, particles=0, steps=0, wall_time_s=0, measured="")
+    f = forecast(_rendered(), {}, p)
+    assert f.steps == prior_steps("repose", ["heap"], 100, 500, 1e-4, GEOMETRY) and f.basis == "prior"
+    assert f.wall_s == pytest.approx(0.5 + 1000 * f.steps / 1e6)
+    assert f.steps_cap == 1 + 500 * 100 and f.wall_cap_s == pytest.approx(0.5 + 1000 * f.steps_cap / 1e6)
+    assert forecast(_rendered(), {}, None).wall_s is None  # no probe: steps known, seconds not
+
+
+def test_history_scales_the_prior_once_it_has_enough_runs():
+    prior = forecast(_rendered(), {}, None).steps
+    assert forecast(_rendered(), {"repose": [0.5, 0.5]}, None).steps == prior  # two runs: not yet
+    f = forecast(_rendered(), {"repose": [0.4, 0.5, 0.9]}, None)
+    assert f.steps == round(prior * 0.5) and "3 runs" in f.basis  # the median ratio
+    assert forecast(_rendered(), {"repose": [100.0] * 3}, None).steps == 1 + 500 * 100  # never past the cap
+
+
+def test_work_and_chunks_are_read_from_liggghts_own_lines():
+    out = ("Loop time of 0.5 on 1 procs for 1 steps with 100 atoms\n"
+           "PACKCLI chunk fill 201 1e-3 100 0\nLoop time of 1.5 on 1 procs for 200 steps with 100 atoms\n"
+           "PACKCLI chunk fill 401 1e-6 90 0\nLoop time of 1.0 on 1 procs for 200 steps with 90 atoms\n"
+           "PACKCLI chunk tap1 601 1e-7 90 0\nLoop time of nan on 1 procs for 200 steps with 90 atoms\n")
+    assert work_done(out) == (401, 100 + 200 * 100 + 200 * 90, 3.0)  # an unreadable time is not counted
+    assert stage_chunks(out) == {"fill": 2, "tap1": 1}
+
+
+# ---------------------------------------------------------------- with the real binary
+@pytest.mark.liggghts
+def test_probe_is_a_real_run_and_cached(liggghts, probe_cache):
+    first = probe()
+    # LIGGGHTS on one core: millions of particle-steps per second, not thousands nor billions
+    assert 1e5 < first.particle_steps_per_s < 1e9 and 0 <= first.startup_s < 30
+    assert first.steps > 1000 and first.particles > 1000
+    again = probe()
+    assert again.cached and again.particle_steps_per_s == first.particle_steps_per_s
+    cache = probe_cache / again.cache_file.rsplit("/", 1)[-1]
+    cache.write_text("{not json")  # a garbled cache is measured again, not trusted
+    fresh = probe()
+    assert not fresh.cached and 1e5 < fresh.particle_steps_per_s < 1e9
+    assert json.loads(cache.read_text())["particle_steps_per_s"] == fresh.particle_steps_per_s
+
+
+@pytest.fixture(scope="module")
+def priced(tmp_path_factory, liggghts):
+    """A sweep of the test case's three tap runs, after a dry run of the same plan."""
+    from click.testing import CliRunner
+    from conftest import DEM_CASE
+
+    case = tmp_path_factory.mktemp("cost") / "case"
+    shutil.copytree(DEM_CASE, case)
+    args = ["sweep", str(case), "--experiments", "tap", "--resolution", "quick", "--replicates", "1"]
+    dry = CliRunner().invoke(main, [*args, "--dry-run"])
+    dry_json = json.loads(CliRunner().invoke(main, [*args, "--dry-run", "--json"]).output)
+    dry_listing = sorted((p.relative_to(case).as_posix() for p in case.rglob("*")))
+    swept = CliRunner().invoke(main, [*args, "--jobs", "2", "--quiet"])
+    return case, args, dry, dry_json, dry_listing, swept
+
+
+@pytest.mark.liggghts
+def test_dry_run_prices_every_run_and_writes_nothing(priced):
+    from conftest import DEM_CASE
+
+    case, _, dry, doc, listing, _ = priced
+    assert dry.exit_code == 0, dry.output
+    rows = [line for line in dry.output.splitlines() if line.startswith("tap-")]
+    assert len(rows) == 3 and "3 runs, 3 to run" in dry.output and "particle-steps/s" in dry.output
+    assert len(doc["runs"]) == 3 and doc["probe"]["particle_steps_per_s"] > 0
+    for r in doc["runs"]:
+        assert r["particles"] > 0 and 0 < r["steps"] <= r["steps_cap"] and 0 < r["wall_s"] <= r["wall_cap_s"]
+    # three runs on one job: the sum of their forecasts
+    assert doc["wall_time_forecast_s"] == pytest.approx(sum(r["wall_s"] for r in doc["runs"]))
+    # nothing was added to the case: the same files as the case it was copied from
+    assert listing == sorted(p.relative_to(DEM_CASE).as_posix() for p in DEM_CASE.rglob("*"))
+
+
+@pytest.mark.liggghts
+def test_manifest_holds_forecast_and_measured_side_by_side(priced):
+    case, _, _, _, _, swept = priced
+    assert swept.exit_code == 0, swept.output
+    assert "forecast" in swept.output
+    manifest = json.loads((case / "results" / "dem" / "baseline" / "quick" / "manifest.json").read_text())
+    assert manifest["forecast_wall_s"] > 0 and manifest["wall_time_s"] > 0
+    for r in manifest["runs"]:
+        assert r["status"] == "finished" and r["wall_time_forecast_s"] > 0 and r["wall_time_s"] > 0
+        assert r["steps"] <= r["steps_cap"] and r["particle_steps"] > 0
+        # a sanity bound only (the +-30 % target is measured by benchmarks/forecast_check.py on an
+        # idle machine): a busy machine must not fail this test
+        assert 0.2 < r["wall_time_s"] / r["wall_time_forecast_s"] < 5, r
+    st = json.loads((case / "results" / "dem" / "baseline" / "quick" / manifest["runs"][0]["folder"]
+                     / "status.json").read_text())
+    # LIGGGHTS' loop summaries against packcli's chunk lines: every step is an insertion step or a chunk
+    meta = json.loads((case / "results" / "dem" / "baseline" / "quick" / manifest["runs"][0]["folder"]
+                       / "meta.json").read_text())
+    assert st["steps"] == 1 + sum(st["stage_chunks"].values()) * meta["chunk_steps"]
+
+
+@pytest.mark.liggghts
+def test_dry_run_after_the_sweep_knows_what_is_done_and_learns_from_it(priced, dem_case):
+    from click.testing import CliRunner
+    from packcli.case.loader import load_case
+
+    case, args, _, _, _, _ = priced
+    again = CliRunner().invoke(main, [*args, "--dry-run", "--json"])
+    doc = json.loads(again.output)
+    assert all(r["cached"] for r in doc["runs"]) and doc["wall_time_forecast_s"] == 0.0
+    assert len(work_history(load_case(case))["tap"]) == 3
+    more = CliRunner().invoke(main, [*args[:-1], "2", "--dry-run", "--json"])  # a second seed of each
+    doc = json.loads(more.output)
+    new = [r for r in doc["runs"] if not r["cached"]]
+    assert len(new) == 3 and all("3 runs of the case" in r["basis"] for r in new)
+
+
+def test_dry_run_without_liggghts_still_counts(tmp_path, monkeypatch):
+    from click.testing import CliRunner
+    from conftest import DEM_CASE
+
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", str(tmp_path / "no-such-liggghts"))
+    res = CliRunner().invoke(main, ["sweep", str(DEM_CASE), "--experiments", "fill", "--resolution", "quick",
+                                    "--dry-run"])
+    assert res.exit_code == 0, res.output
+    assert "no wall-time forecast" in res.output and "not found" in res.output
+    assert len([line for line in res.output.splitlines() if line.startswith("fill-")]) == 3
+
+
+def test_dry_run_refuses_a_run_past_max_particles(tmp_path, runner):
+    from conftest import DEM_CASE, one_line_error
+
+    case = tmp_path / "case"
+    shutil.copytree(DEM_CASE, case)
+    toml = case / "case.toml"
+    toml.write_text(toml.read_text().replace("max_settle_time_s = 1.0", "max_settle_time_s = 1.0\nmax_particles = 100"))
+    res = runner.invoke(main, ["sweep", str(case), "--experiments", "tap", "--resolution", "quick", "--dry-run"])
+    line = one_line_error(res.exit_code, res.stderr)
+    assert "dem.max_particles = 100" in line and "case.toml" in line and "coarser resolution" in line
+    assert int(re.search(r"needs ~(\d+) particles", line).group(1)) > 100  # the run's own count
+    assert not (case / "results").exists()
