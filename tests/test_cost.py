@@ -182,3 +182,17 @@ def test_dry_run_refuses_a_run_past_max_particles(tmp_path, runner):
     assert "dem.max_particles = 100" in line and "case.toml" in line and "coarser resolution" in line
     assert int(re.search(r"needs ~(\d+) particles", line).group(1)) > 100  # the run's own count
     assert not (case / "results").exists()
+
+
+def test_a_pool_starts_the_dearest_runs_first():
+    from packcli.dem.sweep import largest_first
+
+    def run(run_id, particles):
+        return SimpleNamespace(run_id=run_id, setup=SimpleNamespace(estimated_particles=particles))
+
+    def price(wall):
+        return SimpleNamespace(wall_s=wall, particles=1, steps=1)
+
+    runs = [run("a", 10), run("b", 1000), run("c", 100)]
+    assert [r.run_id for r in largest_first(runs, {"a": price(5.0), "b": price(1.0), "c": price(9.0)})] == ["c", "a", "b"]
+    assert [r.run_id for r in largest_first(runs, {})] == ["b", "c", "a"]  # no forecast: by particles

@@ -21,9 +21,12 @@ def test_wheel_holds_every_module_and_template(tmp_path):
                for p in (ROOT / "src" / "packcli").rglob("*.py")}
     templates = {"packcli/templates/" + p.relative_to(ROOT / "templates").as_posix()
                  for p in (ROOT / "templates").rglob("*") if p.is_file() and "__pycache__" not in p.parts}
-    assert modules and templates
+    data = {"packcli/" + p.relative_to(ROOT / "src" / "packcli").as_posix()
+            for p in (ROOT / "src" / "packcli").rglob("*.toml")}  # the speed probe's case (dem/cost.py)
+    assert modules and templates and data
     assert modules - names == set()
     assert templates - names == set()
+    assert data - names == set()
 
 
 def test_nothing_a_run_writes_is_committed():

@@ -257,7 +257,8 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
     cancel = threading.Event()
     t0 = time.monotonic()
     if executor == "dask":
-        _run_dask(rendered, runs_dir, timeout_s, force, profile.mpi, scheduler, jobs, statuses, on_event)
+        _run_dask(largest_first(rendered, prices), runs_dir, timeout_s, force, profile.mpi, scheduler, jobs, statuses,
+                  on_event)
         return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
                              forecast_wall)
 
@@ -267,7 +268,7 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
 
     pool = ThreadPoolExecutor(max_workers=max(1, int(jobs)))
     try:
-        futs = {pool.submit(one, r): r for r in rendered}
+        futs = {pool.submit(one, r): r for r in largest_first(rendered, prices)}
         for fut in as_completed(futs):
             r = futs[fut]
             st = fut.result()
@@ -282,6 +283,17 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
     pool.shutdown(wait=True)
     return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
                          forecast_wall)
+
+
+def largest_first(rendered, prices: dict) -> list:
+    """The runs in the order a pool should start them: the dearest forecast first, so that no
+    long run starts last while the other slots stand idle (what the makespan forecast assumes)."""
+    def cost(r):
+        fc = prices.get(r.run_id)
+        if fc is None:
+            return r.setup.estimated_particles
+        return fc.wall_s if fc.wall_s is not None else fc.particles * fc.steps
+    return sorted(rendered, key=cost, reverse=True)
 
 
 def _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,

@@ -1,0 +1,143 @@
+#!/usr/bin/env python3
+"""Convergence of the paper case's poured packing in the side-periodic cell: the bulk and core
+packing fraction of a fill against the cell width (in the case's apparatus length, its largest
+particle) and the number of size classes per powder. For each mixture and class count the core
+PF is fitted as PF(w) = PF_inf + a / w and the table says from which width the fit is within
+0.5 point of PF_inf; for each width, PF against the classes' own RCP cost (what they lose against
+the whole PSD, particles/rcp.py) is fitted as PF = PF_psd + b * cost, and the table says from
+which class count it is within 0.5 point of PF_psd.
+
+    python benchmarks/convergence.py [--mixtures 8:0,5:3,0:8] [--widths 4,6,8,10] [--classes 1,2,3,5]
+        [--height 5] [--seeds 1,2] [--jobs 1] [--work DIR] [--csv FILE] [--dry-run]
+
+Runs are cached under --work (default: a folder in the system's temp dir), so a rerun prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from packcli.case.loader import load_case  # noqa: E402
+from packcli.dem.cost import forecast, makespan, probe  # noqa: E402
+from packcli.dem.experiments import read_results  # noqa: E402
+from packcli.dem.profile import Profile  # noqa: E402
+from packcli.dem.render import render  # noqa: E402
+from packcli.dem.runner import execute  # noqa: E402
+from packcli.dem.setup import build_setup  # noqa: E402
+from tables import print_and_write  # noqa: E402
+
+PAPER_CASE = ROOT / "cases" / "fe-amorphous-bimodal"
+TOLERANCE = 0.005  # half a point of packing fraction
+
+
+def ints(text: str) -> list[int]:
+    return [int(x) for x in text.split(",")]
+
+
+def fit_width(g: pd.DataFrame, col: str):
+    """PF_inf, a of PF = PF_inf + a / w over the mean PF per width; and the smallest width whose
+    fitted PF is within TOLERANCE of PF_inf."""
+    m = g.groupby("width")[col].mean().dropna()
+    if len(m) < 2:
+        return np.nan, np.nan, np.nan
+    a, pf_inf = np.polyfit(1.0 / m.index.to_numpy(float), m.to_numpy(), 1)
+    ok = [w for w in m.index if abs(a / w) <= TOLERANCE]
+    return pf_inf, a, min(ok) if ok else np.nan
+
+
+def fit_classes(g: pd.DataFrame, col: str):
+    """PF_psd, b of PF = PF_psd + b * cost (the classes' RCP cost in PF units); the smallest class
+    count whose fitted PF is within TOLERANCE of PF_psd."""
+    m = g.groupby("classes").agg(pf=(col, "mean"), cost=("class_cost", "first")).dropna()
+    if len(m) < 2:
+        return np.nan, np.nan, np.nan
+    b, pf_psd = np.polyfit(m.cost.to_numpy(), m.pf.to_numpy(), 1)
+    ok = [k for k, c in zip(m.index, m.cost) if abs(b * c) <= TOLERANCE]
+    return pf_psd, b, min(ok) if ok else np.nan
+
+
+def grid(widths, classes, class_width: int):
+    """(width, classes) points: every width with one class per powder and every class count at
+    ``class_width`` (a cross, ~4x cheaper than the full grid), or with ``class_width`` 0 the full grid."""
+    if not class_width:
+        return [(w, k) for w in widths for k in classes]
+    return list(dict.fromkeys([(w, 1) for w in widths] + [(class_width, k) for k in classes]))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--mixtures", default="8:0,5:3,0:8")
+    ap.add_argument("--widths", default="4,6,8,10")
+    ap.add_argument("--classes", default="1,2,3,5")
+    ap.add_argument("--class-width", type=int, default=6,
+                    help="the width of the class series (the width series has one class per powder); 0: the "
+                         "full grid of widths x classes")
+    ap.add_argument("--height", type=float, default=5.0, help="bed height in apparatus lengths")
+    ap.add_argument("--seeds", default="1,2")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--work", default=str(Path(tempfile.gettempdir()) / "packcli-convergence"))
+    ap.add_argument("--csv")
+    ap.add_argument("--dry-run", action="store_true", help="price the grid, run nothing")
+    args = ap.parse_args()
+    case = load_case(PAPER_CASE)
+    version = Profile.from_env().version()
+    jobs = []
+    for mix in args.mixtures.split(","):
+        for w, k in grid(ints(args.widths), ints(args.classes), args.class_width):
+            s = dataclasses.replace(case.dem, container="periodic", container_diameters=float(w),
+                                    bed_height_diameters=args.height, classes_per_powder=k,
+                                    max_particles=10**6, max_particle_steps=1e13)
+            for seed in ints(args.seeds):
+                setup = build_setup(case, mix, "fill", resolution="quick", seed=seed, settings=s)
+                jobs.append((mix, w, k, seed, setup, render(setup, version, model_name="convergence")))
+    p = probe()
+    prices = [forecast(j[5], {}, p) for j in jobs]
+    print(f"{len(jobs)} fill runs, {sum(f.particles for f in prices):,} particles in all; forecast on {args.jobs} "
+          f"job(s) {makespan([f.wall_s for f in prices], args.jobs) / 60:.1f} min (largest run "
+          f"{max(f.particles for f in prices):,} particles, {max(f.wall_s for f in prices) / 60:.1f} min)")
+    if args.dry_run:
+        return
+    work = Path(args.work)
+    order = sorted(range(len(jobs)), key=lambda i: -prices[i].wall_s)  # largest first
+    with ThreadPoolExecutor(args.jobs) as pool:
+        done = dict(zip(order, pool.map(lambda i: execute(jobs[i][5], work, timeout_s=7200, read_results=read_results),
+                                        order)))
+    rows = []
+    for i, (mix, w, k, seed, setup, _) in enumerate(jobs):
+        st = done[i]
+        r = st.result if st.ok else {}
+        cr = setup.class_rcp
+        rows.append(dict(mixture=mix, width=w, classes=k, seed=seed, particles=r.get("particles"),
+                         bulk_pf=r.get("bulk_pf"), core_pf=r.get("bulk_core_pf"),
+                         class_cost=cr["rcp_psd"] - cr["rcp_classes"], wall_s=st.wall_time_s,
+                         status=st.status if st.ok else f"{st.status}/{st.failure}"))
+    df = pd.DataFrame(rows)
+    print_and_write(df, args.csv, "{:.4f}", f"fill of the paper case, side-periodic cell, bed {args.height:g} "
+                                            "apparatus lengths tall")
+    print("\nwidth: core PF = PF_inf + a / w (per mixture and class count)")
+    for (mix, k), g in df.groupby(["mixture", "classes"], sort=False):
+        for col in ("core_pf", "bulk_pf"):
+            pf_inf, a, w_ok = fit_width(g, col)
+            print(f"  {mix} {k} classes {col:<8} PF_inf {pf_inf:.4f}, a {a:+.4f}; within 0.5 point from width "
+                  f"{w_ok if w_ok == w_ok else '> ' + str(g.width.max())}")
+    print("\nclasses: PF = PF_psd + b * (the classes' RCP cost) (per mixture and width)")
+    for (mix, w), g in df.groupby(["mixture", "width"], sort=False):
+        for col in ("core_pf", "bulk_pf"):
+            pf_psd, b, k_ok = fit_classes(g, col)
+            print(f"  {mix} width {w} {col:<8} PF_psd {pf_psd:.4f}, b {b:+.3f}; within 0.5 point from "
+                  f"{k_ok if k_ok == k_ok else '> ' + str(g.classes.max())} classes")
+
+
+if __name__ == "__main__":
+    main()
