@@ -3,7 +3,7 @@
 * Steps: every settle stage runs in chunks of ``chunk_steps`` until its gate closes, at most
   ``max_chunks`` (the time cap). How many chunks a stage takes is not known before it runs; the
   prior is the median measured on the project's DEM test runs (PRIOR_FALLS), and once the case
-  has HISTORY_MIN finished runs of an experiment, the prior is scaled by the median ratio of
+  has HISTORY_MIN recorded runs of an experiment, the prior is scaled by the median ratio of
   their measured particle-steps (status.json) to what the prior said for them. The cap is
   printed beside it: the most a run can take.
 * Seconds: particle-steps over this machine's measured particle-steps per second, plus the
@@ -105,7 +105,7 @@ def prior_steps(experiment: str, stages: list[str], chunk_steps: int, max_chunks
 
 
 def work_history(case) -> dict:
-    """experiment -> the measured particle-steps of each recorded finished run of the case over
+    """experiment -> the measured particle-steps of each recorded run of the case over
     what the prior forecast it (its estimated particles x prior_steps). The ratio carries what the
     prior cannot know: how fast this case's beds settle and, for a heap, how many particles leave
     the plate. Unreadable or foreign files are skipped: history only informs a forecast."""
@@ -115,12 +115,14 @@ def work_history(case) -> dict:
     root = Path(case.results_dir()) / "dem"
     if not root.is_dir():
         return out
+    inside = root.resolve()
     for status in root.glob("*/*/runs/*/status.json"):
         try:
-            if status.is_symlink() or status.parent.is_symlink():
-                continue
+            if status.is_symlink() or not status.parent.resolve().is_relative_to(inside):
+                continue  # only the case's own run folders
             st = json.loads(read_regular(status, CONFIG_CAP))
-            if st.get("status") != "finished" or not st.get("particle_steps"):
+            # a run that hit its time cap did real work too (a heap that never settles)
+            if st.get("status") not in ("finished", "not_settled") or not st.get("particle_steps"):
                 continue
             meta = json.loads(read_regular(status.parent / "meta.json", CONFIG_CAP))
             name = str(meta["experiment"])
