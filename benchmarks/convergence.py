@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 """Convergence of the paper case's poured packing in the side-periodic cell: the bulk and core
 packing fraction of a fill against the cell width (in the case's apparatus length, its largest
-particle) and the number of size classes per powder. For each mixture and class count the core
-PF is fitted as PF(w) = PF_inf + a / w and the table says from which width the fit is within
-0.5 point of PF_inf; for each width, PF against the classes' own RCP cost (what they lose against
-the whole PSD, particles/rcp.py) is fitted as PF = PF_psd + b * cost, and the table says from
-which class count it is within 0.5 point of PF_psd.
+D50) with one class per powder, and against the number of size classes per powder at one width.
+Per mixture the bulk PF is fitted as PF(w) = PF_inf + a / w, and the table says from which width
+every wider cell is within 0.5 point of the widest; against the classes, PF = PF_psd - s * cost
+(cost: what the classes lose in random close packing against the whole PSD, particles/rcp.py),
+and the table says from which class count the shortfall s * cost is under 0.5 point.
 
     python benchmarks/convergence.py [--mixtures 8:0,5:3,0:8] [--widths 4,6,8,10] [--classes 1,2,3,5]
         [--height 5] [--seeds 1,2] [--jobs 1] [--work DIR] [--csv FILE] [--dry-run]
@@ -46,25 +46,27 @@ def ints(text: str) -> list[int]:
 
 
 def fit_width(g: pd.DataFrame, col: str):
-    """PF_inf, a of PF = PF_inf + a / w over the mean PF per width; and the smallest width whose
-    fitted PF is within TOLERANCE of PF_inf."""
+    """PF_inf, a of PF = PF_inf + a / w over the mean PF per width; the smallest width from which
+    every wider cell's mean PF is within TOLERANCE of the widest cell's."""
     m = g.groupby("width")[col].mean().dropna()
     if len(m) < 2:
-        return np.nan, np.nan, np.nan
+        return None
     a, pf_inf = np.polyfit(1.0 / m.index.to_numpy(float), m.to_numpy(), 1)
-    ok = [w for w in m.index if abs(a / w) <= TOLERANCE]
-    return pf_inf, a, min(ok) if ok else np.nan
+    widest = m.iloc[-1]
+    ok = [w for w in m.index if (abs(m[m.index >= w] - widest) <= TOLERANCE).all()]
+    return pf_inf, a, min(ok)
 
 
 def fit_classes(g: pd.DataFrame, col: str):
-    """PF_psd, b of PF = PF_psd + b * cost (the classes' RCP cost in PF units); the smallest class
-    count whose fitted PF is within TOLERANCE of PF_psd."""
+    """PF_psd, s of PF = PF_psd - s * cost (cost: what the classes lose in RCP against the whole
+    PSD, so PF_psd is the bed the whole PSD would give); the smallest class count whose shortfall
+    s * cost is within TOLERANCE, or None."""
     m = g.groupby("classes").agg(pf=(col, "mean"), cost=("class_cost", "first")).dropna()
     if len(m) < 2:
-        return np.nan, np.nan, np.nan
-    b, pf_psd = np.polyfit(m.cost.to_numpy(), m.pf.to_numpy(), 1)
-    ok = [k for k, c in zip(m.index, m.cost) if abs(b * c) <= TOLERANCE]
-    return pf_psd, b, min(ok) if ok else np.nan
+        return None
+    slope, pf_psd = np.polyfit(m.cost.to_numpy(), m.pf.to_numpy(), 1)
+    ok = [k for k, c in zip(m.index, m.cost) if -slope * c <= TOLERANCE]
+    return pf_psd, -slope, min(ok) if ok else None
 
 
 def grid(widths, classes, class_width: int):
@@ -125,18 +127,23 @@ def main():
     df = pd.DataFrame(rows)
     print_and_write(df, args.csv, "{:.4f}", f"fill of the paper case, side-periodic cell, bed {args.height:g} "
                                             "apparatus lengths tall")
-    print("\nwidth: core PF = PF_inf + a / w (per mixture and class count)")
-    for (mix, k), g in df.groupby(["mixture", "classes"], sort=False):
-        for col in ("core_pf", "bulk_pf"):
-            pf_inf, a, w_ok = fit_width(g, col)
-            print(f"  {mix} {k} classes {col:<8} PF_inf {pf_inf:.4f}, a {a:+.4f}; within 0.5 point from width "
-                  f"{w_ok if w_ok == w_ok else '> ' + str(g.width.max())}")
-    print("\nclasses: PF = PF_psd + b * (the classes' RCP cost) (per mixture and width)")
+    # the bulk PF: the core (floor and top layers cut) needs a bed many run diameters tall, which
+    # the L-rich beds of 5 apparatus lengths are not
+    col = "bulk_pf"
+    print(f"\nwidth: {col} = PF_inf + a / w, one class per powder")
+    for mix, g in df[df.classes == 1].groupby("mixture", sort=False):
+        fit = fit_width(g, col)
+        if fit:
+            se = g.groupby("width")[col].sem().max()
+            print(f"  {mix}: PF_inf {fit[0]:.4f}, a {fit[1]:+.4f}; within 0.5 point of the widest cell from width "
+                  f"{fit[2]:g} (largest replicate SE {100 * se:.2f} points)")
+    print(f"\nclasses: {col} = PF_psd - s * (what the classes lose in RCP)")
     for (mix, w), g in df.groupby(["mixture", "width"], sort=False):
-        for col in ("core_pf", "bulk_pf"):
-            pf_psd, b, k_ok = fit_classes(g, col)
-            print(f"  {mix} width {w} {col:<8} PF_psd {pf_psd:.4f}, b {b:+.3f}; within 0.5 point from "
-                  f"{k_ok if k_ok == k_ok else '> ' + str(g.classes.max())} classes")
+        fit = fit_classes(g, col)
+        if fit:
+            k = f"from {fit[2]} classes" if fit[2] else f"by no class count up to {g.classes.max()}"
+            print(f"  {mix} width {w:g}: PF_psd {fit[0]:.4f}, s {fit[1]:.3f}; within 0.5 point {k} (at "
+                  f"{g.classes.max()} classes {100 * fit[1] * g.class_cost.min():.1f} points short)")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 """One apparatus per case: every mixture meets the same container, funnel and plate (lengths in
-the case's largest particle), stated in meta.json and printed with every run."""
+the case's largest D50), stated in meta.json and printed with every run."""
 
 import dataclasses
 import json
@@ -41,7 +41,7 @@ def test_the_apparatus_is_the_case_s_largest_particle():
     case = load_case(PAPER_CASE)
     s = case.dem
     L = case.powders["L"].fit.d_values[0.5] * 1e-6 * s.size_scale  # one class per powder: L's D50
-    assert apparatus_length(case, "quick") == pytest.approx(L)
+    assert apparatus_length(case) == pytest.approx(L)
     g = build_setup(case, "8:0", "tap", resolution="quick").geometry
     assert g["container_diameter_m"] == pytest.approx(4.0 * L)  # quick: 4 case diameters
     assert g["apparatus"] == "case"

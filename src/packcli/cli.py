@@ -545,6 +545,11 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
                 click.echo(f"  {r.mixture:<6} {r.observable:<14} {r.value:.4f}{sem}  (n={r.n})")
         for r in res.failed:
             click.echo(f"  FAILED {_status_line(r)}")
+        from .dem.sweep import convergence_summary
+
+        note = convergence_summary(res.planned)
+        if note:
+            click.echo(note)
         if res.forecast_wall_s is not None and any(not r.cached for r in res.runs):
             click.echo(f"wall time {_seconds(res.wall_time_s)}, forecast {_seconds(res.forecast_wall_s)} "
                        "(both in the manifest, per run)")
@@ -566,6 +571,7 @@ def _print_dry_run(plan, as_json: bool):
     p = plan.probe
     if as_json:
         _dump({"folder": str(plan.folder), "jobs": plan.jobs, "probe": asdict(p) if p else None,
+               "convergence": plan.convergence,
                "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
                "wall_time_cap_s": plan.wall_cap_s,
                "runs": [{**asdict(f), "cached": f.run_id in plan.cached} for f in plan.forecasts]})
@@ -581,6 +587,8 @@ def _print_dry_run(plan, as_json: bool):
     click.echo(f"{len(plan.forecasts)} runs, {len(todo)} to run ({len(plan.cached)} done), {work:.3g} particle-steps "
                f"expected; on {plan.jobs} job(s): {_seconds(plan.wall_s)} expected, at most {_seconds(plan.wall_cap_s)} "
                "(every stage to its time cap)")
+    if plan.convergence:
+        click.echo(plan.convergence)
     if p is None:
         click.echo(f"no wall-time forecast: {plan.probe_error}")
     else:

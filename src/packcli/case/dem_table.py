@@ -18,8 +18,8 @@ Defaults and where they come from:
   gravity is scale-free; an adhesive effect must scale itself (EEPA keeps the Bond number of the
   real powder; SJKR cohesion is given as the deck's energy density).
 * apparatus = "case": every experiment's lengths (container, bed, funnel, plate) count in the
-  largest particle of the whole case, so all mixtures meet one apparatus, as in the laboratory.
-  "mixture" counts each mixture in its own largest particle: cheaper for a fine powder alone, but
+  largest D50 of the whole case (whatever size classes a run resolves), so all mixtures meet one apparatus, as in the laboratory.
+  "mixture" counts each mixture in its own largest D50: cheaper for a fine powder alone, but
   its bed is then narrower relative to the coarse mixtures' (a bias along the mixture axis; every
   run states which). The small DEM test case uses it to keep the suite within its time.
 * psd_quantiles = [0.1, 0.9]: each powder's PSD is truncated to its D10-D90 before it is split
@@ -43,16 +43,23 @@ from . import validate as v
 class Resolution:
     name: str
     classes_per_powder: int
-    container_diameters: float  # container diameter / largest particle diameter
-    bed_height_diameters: float  # target bed height / largest particle diameter
+    container_diameters: float  # container width / the case's apparatus length (its largest D50)
+    bed_height_diameters: float  # target bed height / the apparatus length
     taps: int
     replicates: int
 
 
+# From the convergence benchmark (benchmarks/convergence.py, docs/results/convergence.csv; paper
+# case, fills in the side-periodic cell): the bulk PF is flat in the cell's width from 6 apparatus
+# lengths (within 0.3 point from 4 for 8:0 and 5:3; the L-only bed, 69 spheres at width 4, is a
+# point low there); in size classes it rises by ~0.85 x what the classes save in RCP, with a
+# knee at 2 classes (+3 points for 2x the cost; 3 and 5 classes add 0.7 and 0.4 more for 1.4x
+# and 2.3x). No affordable class set is converged: every bed run says how far it is.
+# quick: a smoke run; default: converged in width, 2 classes; fine: 5 classes.
 RESOLUTIONS = {
     "quick": Resolution("quick", 1, 4.0, 4.0, 5, 1),
-    "default": Resolution("default", 1, 5.0, 5.0, 10, 2),
-    "fine": Resolution("fine", 2, 7.0, 6.0, 20, 3),
+    "default": Resolution("default", 2, 6.0, 5.0, 10, 2),
+    "fine": Resolution("fine", 5, 6.0, 6.0, 20, 3),
 }
 
 
@@ -124,7 +131,7 @@ class DemSettings:
     repose: dict = field(default_factory=dict)
     classes_per_powder: int | None = None  # None = the resolution's (the psd_width effect sets it)
     container: str = "cylinder"  # "cylinder" (walls) or "periodic" (side-periodic box: a bed without side walls)
-    apparatus: str = "case"  # lengths in the case's largest particle ("case") or the mixture's own ("mixture")
+    apparatus: str = "case"  # lengths in the case's largest D50 ("case") or the mixture's own ("mixture")
     class_rule: str = "volume"  # particles/classes.py RULES
 
     def effect_values(self) -> dict:

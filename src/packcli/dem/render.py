@@ -174,7 +174,7 @@ def render(setup: RunSetup, liggghts_version: str, model_name: str = "baseline")
         "protocol": setup.protocol, "estimated_particles": setup.estimated_particles,
         "chunk_steps": setup.chunk_steps, "max_chunks": setup.max_chunks, "mpi": setup.mpi,
         "mean_particle_mass": setup.mean_particle_mass, "settle_ke_ratio": setup.settle_ke_ratio,
-        "size_classes": setup.class_rcp, "scaling": setup.scaling_lines(),
+        "size_classes": setup.class_rcp, "convergence": setup.convergence, "scaling": setup.scaling_lines(),
     }
     digest = content_digest(files, liggghts_version)
     run_id = f"{setup.experiment}-{slug(setup.mixture)}-s{setup.seed}-{digest[:12]}"

@@ -1,5 +1,5 @@
 """From a case and a mixture to the numbers of one DEM run: particle classes, the experiment's
-geometry in units of the case's apparatus length (its largest particle; dem/experiments), the time step from the Rayleigh and Hertz
+geometry in units of the case's apparatus length (its largest D50; dem/experiments), the time step from the Rayleigh and Hertz
 times, chunk sizes for the settle gate. Everything here is plain numbers (SI) that the deck
 templates render; nothing is a string from the case.
 """
@@ -123,15 +123,16 @@ def resolution_classes(case, mixture_label: str, resolution: str, settings: DemS
     return particle_classes(case, mixture_label, s, int(s.classes_per_powder or RESOLUTIONS[resolution].classes_per_powder))
 
 
-def apparatus_length(case, resolution: str, settings: DemSettings | None = None, mixture: str | None = None) -> float:
-    """The length (m, simulated) every experiment of the case is sized in: the largest particle of
-    any mixture of the case at this resolution, with the case's own number of size classes (an
-    effect that resolves more classes does not move it). So the 8:0 bed and the 7:1 bed sit in one
-    container, and the S heap and the L heap on one plate, as in the laboratory. With
-    ``[dem] apparatus = "mixture"``: the largest particle of ``mixture`` alone."""
-    s = replace(settings or case.dem, classes_per_powder=case.dem.classes_per_powder)
+def apparatus_length(case, settings: DemSettings | None = None, mixture: str | None = None) -> float:
+    """The length (m, simulated) every experiment of the case is sized in: the largest
+    characteristic diameter (D50) of the case's powders, at every resolution and whatever size
+    classes a run resolves (an effect or a resolution with more classes does not move it). So the
+    8:0 bed and the 7:1 bed sit in one container, the S heap and the L heap on one plate, as in the
+    laboratory, and a cell "6 wide" is one cell at every resolution (benchmarks/convergence.py).
+    With ``[dem] apparatus = "mixture"``: the largest D50 of ``mixture`` alone."""
+    s = replace(settings or case.dem, classes_per_powder=1)
     labels = [mixture] if s.apparatus == "mixture" and mixture is not None else list(case.mixtures)
-    return max(c.diameter_m for label in labels for c in resolution_classes(case, label, resolution, s))
+    return max(c.diameter_m for label in labels for c in particle_classes(case, label, s, 1))
 
 
 @dataclass
@@ -171,6 +172,7 @@ class RunSetup:
     insert_volume_fraction: float = 0.35
     plate_type: int = 0  # the atom type of a plate surface of its own (0: the experiment has none)
     class_rcp: dict = field(default_factory=dict)  # class_report: the classes and their RCP cost
+    convergence: dict | None = None  # the experiment's convergence verdict (None: no benchmark covers it)
 
     def as_context(self) -> dict:
         return asdict(self)
@@ -194,21 +196,24 @@ class RunSetup:
             lines.append(f"size classes ({how}): " + "; ".join(parts))
             lines.append(f"random close packing of these classes {cr['rcp_classes']:.4f}, of the mixture's PSD "
                          f"{cr['rcp_psd']:.4f}: the classes cost {100 * (cr['rcp_psd'] - cr['rcp_classes']):.1f} points")
-        which = ("one for every mixture of the case, in units of its largest particle" if g.get("apparatus") == "case"
-                 else "this mixture's own (dem.apparatus = mixture: beds of other mixtures differ), in units of")
-        lines.append(f"apparatus: {which} {unit * 1e6:.4g} um (simulated); this run's largest particle "
+        which = ("one for every mixture of the case, in units of its largest D50" if g.get("apparatus") == "case"
+                 else "this mixture's own (dem.apparatus = mixture: beds of other mixtures differ), in units of its "
+                      "largest D50")
+        lines.append(f"apparatus: {which}, {unit * 1e6:.4g} um (simulated); this run's largest particle "
                      f"{self.d_max * 1e6:.4g} um")
+        if self.convergence:
+            lines.append(self.convergence["note"])
         if g.get("container") == "periodic":
             lines.append(f"container: side-periodic cell {g['container_diameter_m'] * 1e3:.4g} mm = "
-                         f"{g['container_diameter_m'] / unit:.3g} case d_max = {g['container_diameter_m'] / self.d_max:.3g} "
+                         f"{g['container_diameter_m'] / unit:.3g} apparatus lengths = {g['container_diameter_m'] / self.d_max:.3g} "
                          f"run d_max wide (no side walls), bed ~{g['bed_height_m'] * 1e3:.4g} mm")
         elif "container_diameter_m" in g:
             lines.append(f"container: D = {g['container_diameter_m'] * 1e3:.4g} mm = {g['container_diameter_m'] / unit:.3g} "
-                         f"case d_max = {g['container_diameter_m'] / self.d_max:.3g} run d_max, bed "
+                         f"apparatus lengths = {g['container_diameter_m'] / self.d_max:.3g} run d_max, bed "
                          f"~{g['bed_height_m'] * 1e3:.4g} mm")
         if "orifice_diameter_m" in g:
             lines.append(f"funnel: orifice {g['orifice_diameter_m'] * 1e3:.4g} mm = {g['orifice_diameter_m'] / unit:.3g} "
-                         f"case d_max = {g['orifice_diameter_m'] / self.d_max:.3g} run d_max, plate "
+                         f"apparatus lengths = {g['orifice_diameter_m'] / self.d_max:.3g} run d_max, plate "
                          f"{g['plate_diameter_m'] * 1e3:.4g} mm")
         return lines
 
@@ -282,7 +287,7 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     wall_type = len({c.powder for c in classes}) + 1  # after the powder types
     plate_type = wall_type + 1 if plate is not None else 0
     n_types = max(wall_type, plate_type)
-    layout = exp.layout(case, s, d_max, density, apparatus_length(case, resolution, settings, mixture))
+    layout = exp.layout(case, s, d_max, density, apparatus_length(case, settings, mixture))
     geometry, protocol, v_max, fall_time = layout.geometry, layout.protocol, layout.v_max, layout.fall_time
     geometry["boundary"] = exp.boundary(geometry)
     geometry["apparatus"] = s.apparatus
@@ -310,8 +315,9 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
                  fx={eff.name: eff.deck_values(values, s) for eff, values in on},
                  fragments=_fragments(on))
     effects = {eff.name: dict(values) for eff, values in on}
+    classes_rcp = class_report(case, mixture, classes, s)
     return RunSetup(experiment, mixture, resolution, int(seed), n_types, wall_type, classes, density, asdict(s.contact),
                     effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
                     s.settle_ke_ratio, geometry, protocol, int(mpi), **model,
-                    insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type,
-                    class_rcp=class_report(case, mixture, classes, s))
+                    insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type, class_rcp=classes_rcp,
+                    convergence=exp.convergence(geometry, classes_rcp["rcp_psd"] - classes_rcp["rcp_classes"]))

@@ -58,6 +58,7 @@ class DryRun:
 
     folder: Path
     forecasts: list  # Forecast, one per run of the plan
+    convergence: str | None  # convergence_summary of the plan
     cached: set  # run_ids already done (a sweep would not run them again)
     probe: object  # cost.Probe, or None when LIGGGHTS could not be probed
     probe_error: str
@@ -107,6 +108,21 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
     return out
 
 
+def convergence_summary(rendered) -> str | None:
+    """One line on the runs of a plan that are not converged (their meta.json says why), or None."""
+    beds = [r.meta["convergence"] for r in rendered if r.meta.get("convergence")]
+    bad = [c for c in beds if not c["converged"]]
+    if not bad:
+        return None
+    narrow = sum(not c["width_converged"] for c in bad)
+    worst = max(c["class_shortfall"] for c in bad)
+    parts = [f"{narrow} in a cell narrower than converged"] if narrow else []
+    if worst > 0:
+        parts.append(f"size classes leave up to {100 * worst:.1f} points of packing out")
+    return (f"not converged: {len(bad)} of {len(beds)} bed runs ({'; '.join(parts)}; benchmarks/convergence.py, "
+            "each run's meta.json)")
+
+
 def is_done(runs_dir: Path, run_id: str) -> bool:
     """A run a sweep would take from its folder instead of running it."""
     old = load_status(Path(runs_dir) / run_id)
@@ -137,7 +153,8 @@ def dry_run(case, experiments, mixtures=None, *, resolution="default", replicate
     folder = sweep_dir(case, model, resolution)
     prices, p, why = price(case, rendered, profile)
     done = set() if force else {r.run_id for r in rendered if is_done(folder / "runs", r.run_id)}
-    return DryRun(folder, [prices[r.run_id] for r in rendered], done, p, why, int(jobs))
+    return DryRun(folder, [prices[r.run_id] for r in rendered], convergence_summary(rendered), done, p, why,
+                  int(jobs))
 
 
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,

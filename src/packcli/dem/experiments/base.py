@@ -56,6 +56,12 @@ class Experiment:
         """STL files the deck loads (name -> bytes)."""
         return {}
 
+    def convergence(self, geometry: dict, class_cost: float) -> dict | None:
+        """Whether a run's geometry and size classes are converged (what it says with its scaling),
+        or None where no benchmark covers the experiment. ``class_cost``: the classes' RCP below
+        the whole PSD's (dem/setup.py:class_report)."""
+        return None
+
     def stages(self, protocol: dict) -> list[str]:
         """The settle stages of a run, in the order the deck prints them."""
         raise NotImplementedError

@@ -23,6 +23,15 @@ from .base import (
     volume_weights,
 )
 
+# Convergence of a poured bed, measured on the paper case (benchmarks/convergence.py,
+# docs/results/convergence.csv; fills of 8:0, 5:3 and 0:8, two seeds each): in the side-periodic
+# cell the core PF is within half a point of its wide-cell limit from PERIODIC_WIDTH apparatus
+# lengths; against the size classes it falls short of the whole PSD's by about CLASS_SENSITIVITY
+# times what the classes cost in random close packing.
+PERIODIC_WIDTH = 6.0
+CLASS_SENSITIVITY = 0.85
+CONVERGED_PF = 0.005
+
 BED_GEOMETRY = (("container_radius_m", 1e-9, 100), ("half_side_m", 1e-9, 100), ("lid_z_m", 1e-9, 1e3),
                 ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3))
 
@@ -50,6 +59,27 @@ def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: floa
     protocol = dict(taps=taps, tap_height_m=s.tap_height_mm * 1e-3, tap_impact_velocity=v_tap)
     return Layout(geometry, protocol, max(v_pour, v_tap if taps else 0.0), v_solid,
                   math.sqrt(2 * (z_ins + h_ins) / GRAVITY))
+
+
+def bed_convergence(geometry: dict, class_cost: float) -> dict:
+    """Is a bed converged in width and in size classes, and by how much is it not."""
+    width = geometry["container_diameter_m"] / geometry["apparatus_length_m"]
+    periodic = geometry.get("container") == "periodic"
+    shortfall = CLASS_SENSITIVITY * max(0.0, float(class_cost))
+    out = {"width": round(width, 6), "width_converged_from": PERIODIC_WIDTH if periodic else None,
+           "width_converged": bool(periodic and width >= PERIODIC_WIDTH - 1e-9),
+           "class_shortfall": round(shortfall, 6), "classes_converged": bool(shortfall <= CONVERGED_PF)}
+    out["converged"] = out["width_converged"] and out["classes_converged"]
+    if periodic:
+        w = (f"cell {width:.3g} apparatus lengths wide: " + ("converged" if out["width_converged"] else
+             f"not converged (the core PF is within 0.5 point of its wide-cell limit from {PERIODIC_WIDTH:g})"))
+    else:
+        w = (f"walled cylinder {width:.3g} apparatus lengths wide: not converged (its wall loosens the bed by "
+             "2-18 points at these widths, benchmarks/wall_study.py; the periodic cell is the converged model)")
+    k = (f"size classes: the PF ~{100 * shortfall:.1f} points short of the whole PSD's ({CLASS_SENSITIVITY:g} x "
+         f"their RCP cost): " + ("converged" if out["classes_converged"] else "not converged"))
+    out["note"] = f"convergence (benchmarks/convergence.py): {w}; {k}"
+    return out
 
 
 def container(meta) -> Container:
@@ -105,6 +135,9 @@ class Fill(Experiment):
 
     def stages(self, protocol):
         return ["fill"]
+
+    def convergence(self, geometry, class_cost):
+        return bed_convergence(geometry, class_cost)
 
     def check_meta(self, meta, file):
         from ...errors import InputError

@@ -1,5 +1,5 @@
 """The repose funnel: the paper's fixed-funnel method (section 2.2: orifice 2.5 mm, cone angle
-30 deg, tip 25 mm above the plate), scaled to DEM in units of the case's apparatus length (its largest particle: one funnel and one
+30 deg, tip 25 mm above the plate), scaled to DEM in units of the case's apparatus length (its largest D50: one funnel and one
 plate for every mixture of a case).
 
 * The funnel is a conical frustum, open at both ends, and the plate a disk of finite diameter;
