@@ -6,8 +6,10 @@ fraction beside the Farr-Groot RCP of the very same size classes (`rcp:classes=`
 
     python benchmarks/frictionless_check.py [--width 8] [--height 8] [--seeds 1,2] [--jobs 2]
 
-Cases: the test case's one size (0:1), its 1:1 mixture (size ratio 1.9), and a bidisperse mix at
-size ratio 3.9 (the paper's D50s, equal volumes) built as a case of its own.
+Cases: the test case's one size (0:1), its 1:1 mixture (size ratio 1.9), a bidisperse mix at
+size ratio 3.9 (the paper's D50s, equal volumes) built as a case of its own, and the paper's S
+powder alone (8:0) as ``--s-classes`` size classes, in a cell counted in its own D50
+(``apparatus = "mixture"``; 0 leaves it out).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from packcli.particles.rcp import rcp_fraction  # noqa: E402
 from tables import print_and_write  # noqa: E402
 
 TEST_CASE = ROOT / "tests" / "data" / "dem_case"
+PAPER_CASE = ROOT / "cases" / "fe-amorphous-bimodal"
 
 
 def frictionless(settings, width: float, height: float):
@@ -62,17 +65,23 @@ def main():
     ap.add_argument("--height", type=float, default=8.0, help="bed height in coarse diameters")
     ap.add_argument("--seeds", default="1,2")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--s-classes", type=int, default=3, help="size classes of the S powder run (0: no S run)")
+    ap.add_argument("--only-s", action="store_true", help="the S powder run alone")
     ap.add_argument("--csv")
     args = ap.parse_args()
     seeds = [int(x) for x in args.seeds.split(",")]
     version = Profile.from_env().version()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        runs = [("one size", load_case(TEST_CASE), "0:1"), ("ratio 1.9, 1:1", load_case(TEST_CASE), "1:1"),
-                ("ratio 3.9, 1:1", load_case(ratio_case(tmp, 75.0, 3.9)), "1:1")]
+        runs = [] if args.only_s else [
+            ("one size", load_case(TEST_CASE), "0:1", {}), ("ratio 1.9, 1:1", load_case(TEST_CASE), "1:1", {}),
+            ("ratio 3.9, 1:1", load_case(ratio_case(tmp, 75.0, 3.9)), "1:1", {})]
+        if args.s_classes:
+            runs.append((f"S powder, {args.s_classes} classes", load_case(PAPER_CASE), "8:0",
+                         {"apparatus": "mixture", "classes_per_powder": args.s_classes}))
         jobs = []
-        for label, case, mix in runs:
-            s = frictionless(case.dem, args.width, args.height)
+        for label, case, mix, extra in runs:
+            s = dataclasses.replace(frictionless(case.dem, args.width, args.height), **extra)
             for seed in seeds:
                 setup = build_setup(case, mix, "fill", resolution="quick", seed=seed, settings=s)
                 jobs.append((label, seed, setup, render(setup, version)))

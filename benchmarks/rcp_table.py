@@ -22,7 +22,7 @@ from packcli.case.loader import load_case  # noqa: E402
 from packcli.models.registry import parse_model  # noqa: E402
 from tables import print_and_write  # noqa: E402
 
-SPECS = ("rcp", "rcp:cut=10/90", "rcp:classes=default", "rcp:classes=fine", "rcp:classes=4")
+SPECS = ("rcp", "rcp:cut=10/90", "rcp:classes=quick", "rcp:classes=default", "rcp:classes=fine", "rcp:classes=4")
 
 
 def main():

@@ -117,13 +117,16 @@ def test_rcp_model_on_the_paper_case():
     case = load_case(PAPER_CASE)
     full = parse_model("rcp").predict(case).set_index("mixture").value
     cut = parse_model("rcp:cut=10/90").predict(case).set_index("mixture").value
-    one = parse_model("rcp:classes=default").predict(case).set_index("mixture").value
+    one = parse_model("rcp:classes=quick").predict(case).set_index("mixture").value
+    two = parse_model("rcp:classes=default").predict(case).set_index("mixture").value
     # the S powder alone: its PSD as in packing-notes
     assert full["8:0"] == pytest.approx(0.733, abs=0.005)
     assert cut["8:0"] == pytest.approx(0.692, abs=0.005)
-    # one size per powder (the default DEM resolution): the pure powders are monosized
+    # one size per powder (the quick DEM resolution): the pure powders are monosized
     assert one["8:0"] == pytest.approx(MONOSIZED_RCP, abs=0.002)
     assert one["0:8"] == pytest.approx(MONOSIZED_RCP, abs=0.002)
+    # two classes of the cut PSD per powder (default) lie between one size and the cut PSD itself
+    assert (one < two).all() and (two <= cut + 1e-9).all()
     # a cut PSD packs worse than the whole one; the mixtures pack denser than either powder
     assert (cut < full).all()
     assert full.drop(["8:0", "0:8"]).min() > max(full["8:0"], full["0:8"])
