@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import pytest
 
 from packcli.cli import main
-from packcli.dem.cost import PRIOR_FALLS, Probe, fall_time, forecast, makespan, prior_steps, probe, work_history
+from packcli.dem.cost import PRIOR_FALLS, Probe, drop_time, forecast, makespan, prior_steps, probe, work_history
 from packcli.dem.runner import stage_chunks, work_done
 
 
@@ -28,8 +28,8 @@ GEOMETRY = {"insert_z_hi_m": 0.2}
 
 
 def test_prior_steps_count_every_stage_in_fall_times_within_its_cap():
-    assert fall_time(GEOMETRY) == pytest.approx((2 * 0.2 / 9.81) ** 0.5)
-    chunks_per_fall = fall_time(GEOMETRY) / (100 * 1e-4)
+    assert drop_time(GEOMETRY) == pytest.approx((2 * 0.2 / 9.81) ** 0.5)
+    chunks_per_fall = drop_time(GEOMETRY) / (100 * 1e-4)
     fill = math.ceil(PRIOR_FALLS[("tap", "fill")] * chunks_per_fall)
     tap = math.ceil(PRIOR_FALLS[("tap", "tap")] * chunks_per_fall)
     # a tap run: the pour and three taps, plus the insertion step

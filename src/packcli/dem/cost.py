@@ -91,15 +91,17 @@ def stage_kind(stage: str) -> str:
     return re.sub(r"\d+$", "", stage)
 
 
-def fall_time(geometry: dict) -> float:
-    """The pour's fall time from the top of the insertion region to the floor (s)."""
+def drop_time(geometry: dict) -> float:
+    """Free fall from the top of the insertion region to the floor (s): the prior's unit of time
+    (the experiments' Layout.fall_time is how long a pour takes, which for a funnel includes its
+    discharge; meta.json keeps the geometry, so old runs can be priced too)."""
     return math.sqrt(2.0 * float(geometry["insert_z_hi_m"]) / GRAVITY)
 
 
 def prior_steps(experiment: str, stages: list[str], chunk_steps: int, max_chunks: int, dt: float,
                 geometry: dict) -> int:
     """The steps of a run whose every stage takes its prior time (whole chunks, within its cap)."""
-    chunks_per_fall = fall_time(geometry) / (chunk_steps * dt)
+    chunks_per_fall = drop_time(geometry) / (chunk_steps * dt)
     return 1 + sum(min(max(1, math.ceil(PRIOR_FALLS.get((experiment, stage_kind(s)), PRIOR_FALLBACK)
                                         * chunks_per_fall)), max_chunks) * chunk_steps for s in stages)
 
