@@ -573,7 +573,7 @@ def _print_dry_run(plan, as_json: bool):
         _dump({"folder": str(plan.folder), "jobs": plan.jobs, "probe": asdict(p) if p else None,
                "convergence": plan.convergence,
                "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
-               "wall_time_cap_s": plan.wall_cap_s,
+               "wall_time_cap_s": plan.wall_cap_s, "particle_steps": plan.particle_steps,
                "runs": [{**asdict(f), "cached": f.run_id in plan.cached} for f in plan.forecasts]})
         return
     click.echo(f"{'run':<34} {'particles':>9} {'steps':>9} {'cap':>9} {'forecast':>10} {'at most':>10}  basis")
@@ -582,9 +582,8 @@ def _print_dry_run(plan, as_json: bool):
         click.echo(f"{f.run_id[:34]:<34} {f.particles:>9} {f.steps:>9.3g} {f.steps_cap:>9.3g} "
                    f"{'cached' if done else _seconds(f.wall_s):>10} {'' if done else _seconds(f.wall_cap_s):>10}  "
                    f"{f.basis}")
-    todo = plan.to_run
-    work = sum(f.particles * f.steps for f in todo)
-    click.echo(f"{len(plan.forecasts)} runs, {len(todo)} to run ({len(plan.cached)} done), {work:.3g} particle-steps "
+    click.echo(f"{len(plan.forecasts)} runs, {len(plan.to_run)} to run ({len(plan.cached)} done), "
+               f"{plan.particle_steps:.3g} particle-steps "
                f"expected; on {plan.jobs} job(s): {_seconds(plan.wall_s)} expected, at most {_seconds(plan.wall_cap_s)} "
                "(every stage to its time cap)")
     if plan.convergence:

@@ -240,13 +240,18 @@ def run_analyse(folder):
     return meta, read_results(folder, meta)
 
 
-def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
-              force=False, timeout_s=3600.0, on_event=None, executor="local", scheduler=None, model="baseline"):
-    from .dem import sweep
+def _case_and_model(case_path, model: str):
     from .dem.models import load_model
 
     case = load_case(case_path)
-    m = load_model(case, model)
+    return case, load_model(case, model)
+
+
+def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
+              force=False, timeout_s=3600.0, on_event=None, executor="local", scheduler=None, model="baseline"):
+    from .dem import sweep
+
+    case, m = _case_and_model(case_path, model)
     return case, sweep.run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
                                  mpi=mpi, force=force, timeout_s=timeout_s, on_event=on_event, executor=executor,
                                  scheduler=scheduler, settings=m.settings, model=m.name)
@@ -255,10 +260,8 @@ def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", re
 def run_dry_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
                   force=False, model="baseline"):
     from .dem import sweep
-    from .dem.models import load_model
 
-    case = load_case(case_path)
-    m = load_model(case, model)
+    case, m = _case_and_model(case_path, model)
     return case, sweep.dry_run(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
                                mpi=mpi, settings=m.settings, model=m.name, force=force)
 

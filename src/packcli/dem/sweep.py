@@ -69,6 +69,11 @@ class DryRun:
         return [f for f in self.forecasts if f.run_id not in self.cached]
 
     @property
+    def particle_steps(self) -> float:
+        """Expected particle-steps of the runs still to run."""
+        return float(sum(f.particles * f.steps for f in self.to_run))
+
+    @property
     def wall_s(self) -> float | None:
         if self.probe is None:
             return None

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-
 from ..errors import InputError
 from ..particles.rcp import DEFAULT_RODS, mixture_grid, rcp_fraction
 from .base import predictions

@@ -25,9 +25,10 @@ from .base import (
 
 # Convergence of a poured bed, measured on the paper case (benchmarks/convergence.py,
 # docs/results/convergence.csv; fills of 8:0, 5:3 and 0:8, two seeds each): in the side-periodic
-# cell the core PF is within half a point of its wide-cell limit from PERIODIC_WIDTH apparatus
-# lengths; against the size classes it falls short of the whole PSD's by about CLASS_SENSITIVITY
-# times what the classes cost in random close packing.
+# cell the bulk PF of every wider cell is within half a point of the widest one's from
+# PERIODIC_WIDTH apparatus lengths; against the size classes it falls short of the whole PSD's by
+# about CLASS_SENSITIVITY (0.73-0.93 over the three mixtures) times what the classes cost in
+# random close packing.
 PERIODIC_WIDTH = 6.0
 CLASS_SENSITIVITY = 0.85
 CONVERGED_PF = 0.005
@@ -72,7 +73,7 @@ def bed_convergence(geometry: dict, class_cost: float) -> dict:
     out["converged"] = out["width_converged"] and out["classes_converged"]
     if periodic:
         w = (f"cell {width:.3g} apparatus lengths wide: " + ("converged" if out["width_converged"] else
-             f"not converged (the core PF is within 0.5 point of its wide-cell limit from {PERIODIC_WIDTH:g})"))
+             f"not converged (the bulk PF is within 0.5 point of the widest cell's from {PERIODIC_WIDTH:g})"))
     else:
         w = (f"walled cylinder {width:.3g} apparatus lengths wide: not converged (its wall loosens the bed by "
              "2-18 points at these widths, benchmarks/wall_study.py; the periodic cell is the converged model)")
