@@ -33,23 +33,27 @@ def test_prior_steps_count_every_stage_in_fall_times_within_its_cap():
     fill = math.ceil(PRIOR_FALLS[("tap", "fill")] * chunks_per_fall)
     tap = math.ceil(PRIOR_FALLS[("tap", "tap")] * chunks_per_fall)
     # a tap run: the pour and three taps, plus the insertion step
-    assert prior_steps("tap", ["fill", "tap1", "tap2", "tap3"], 100, 1000, 1e-4, GEOMETRY) == 1 + 100 * (fill + 3 * tap)
-    assert prior_steps("repose", ["heap"], 100, 10, 1e-4, GEOMETRY) == 1 + 100 * 10  # a cap below the prior wins
+    assert prior_steps("tap", ["fill", "tap1", "tap2", "tap3"], 100, [1000] * 4, 1e-4, GEOMETRY) == \
+        1 + 100 * (fill + 3 * tap)
+    assert prior_steps("repose", ["heap"], 100, [10], 1e-4, GEOMETRY) == 1 + 100 * 10  # a cap below the prior wins
+    # each stage within its own cap (a tap's is shorter than the pour's)
+    assert prior_steps("tap", ["fill", "tap1", "tap2"], 100, [1000, 3, 3], 1e-4, GEOMETRY) == 1 + 100 * (fill + 6)
     # chunks twice as long: half as many, the same steps to within a chunk (a stage is a time, not a count)
-    assert prior_steps("fill", ["fill"], 200, 1000, 1e-4, GEOMETRY) == pytest.approx(
-        prior_steps("fill", ["fill"], 100, 1000, 1e-4, GEOMETRY), abs=200)
+    assert prior_steps("fill", ["fill"], 200, [1000], 1e-4, GEOMETRY) == pytest.approx(
+        prior_steps("fill", ["fill"], 100, [1000], 1e-4, GEOMETRY), abs=200)
 
 
 def _rendered(experiment="repose", particles=1000, chunk_steps=100, max_chunks=500, protocol=None):
     setup = SimpleNamespace(experiment=experiment, mixture="1:0", seed=1, estimated_particles=particles, dt=1e-4,
-                            chunk_steps=chunk_steps, max_chunks=max_chunks, protocol=protocol or {}, geometry=GEOMETRY)
+                            chunk_steps=chunk_steps, max_chunks=max_chunks, stage_caps=[max_chunks],
+                            protocol=protocol or {}, geometry=GEOMETRY)
     return SimpleNamespace(run_id="r", setup=setup)
 
 
 def test_forecast_prices_particle_steps_at_the_probe_speed():
     p = Probe(particle_steps_per_s=1e6, startup_s=0.5, particles=0, steps=0, wall_time_s=0, measured="")
     f = forecast(_rendered(), {}, p)
-    assert f.steps == prior_steps("repose", ["heap"], 100, 500, 1e-4, GEOMETRY) and f.basis == "prior"
+    assert f.steps == prior_steps("repose", ["heap"], 100, [500], 1e-4, GEOMETRY) and f.basis == "prior"
     assert f.wall_s == pytest.approx(0.5 + 1000 * f.steps / 1e6)
     assert f.steps_cap == 1 + 500 * 100 and f.wall_cap_s == pytest.approx(0.5 + 1000 * f.steps_cap / 1e6)
     assert forecast(_rendered(), {}, None).wall_s is None  # no probe: steps known, seconds not

@@ -450,13 +450,13 @@ def render(case, experiment, mixture, out_dir, resolution, seed, mpi):
 def run(folder, timeout_s, mpi, force, allow_edited_deck, quiet, as_json):
     """Run a rendered folder with LIGGGHTS; writes status.json (and result.json). Exit 1 if it failed.
     Only a deck that matches its render-time digest and uses only packcli's own commands runs."""
-    from .dem.run_folder import stage_names
+    from .dem.run_folder import stage_caps, stage_names
     from .workflows import run_folder_meta, run_rendered
 
     meta = run_folder_meta(folder)
     stages = stage_names(meta)
     # planned steps: the time cap of every stage (the settle gate usually stops far earlier)
-    cap = len(stages) * meta["max_chunks"] * meta["chunk_steps"]
+    cap = sum(stage_caps(meta)) * meta["chunk_steps"]
     prog = Progress(quiet, stages, cap)
     st = run_rendered(folder, timeout_s=timeout_s, mpi=mpi, force=force, on_progress=prog.stage,
                  allow_edited=allow_edited_deck)

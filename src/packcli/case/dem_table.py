@@ -8,8 +8,19 @@ Defaults and where they come from:
   radius; the real Fe-based metallic glass has E ~ 150 GPa). The runner prints the overlap ratio.
 * restitution 0.5, friction 0.5: typical of metal powders in DEM calibration studies; the point
   of packcli is to test and calibrate them, not to trust them.
-* tap_height_mm = 3.0 and 250 taps/min: ASTM B527 (tap density of metal powders); USP <616>
-  method 2 uses 3 mm at 250 taps/min as well.
+* the tap ([dem.tap], dem/experiments/tap.py): the lab taps until the volume stops changing
+  (ASTM B527 / ISO 3953: 3 mm strokes, thousands of taps). The DEM taps until its compaction curve
+  levels off (``plateau_change`` relative change per tap, judged on the means of windows of
+  ``plateau_window`` taps) or ``taps`` (the cap) and reports the plateau of the fitted curve. The
+  stroke is a length of the apparatus like every other: ``stroke_diameters`` in the case's
+  apparatus length (its largest D50), simulated at the same ratio to the particles whatever
+  ``size_scale`` is (Froude similarity: v^2 / (g d) = 2 h / d is kept); ``tap_height_mm`` gives it
+  as a real stroke instead (x size_scale in the deck). The default is 0.4 apparatus lengths, not
+  the lab's 3 mm (= 40 L diameters): measured on the test case (0.4 / 0.75 mm spheres, 60 taps,
+  docs/dem.md "The tap"), strokes of 4 and 40 diameters fluidise the few-diameter-deep, reduced-
+  modulus DEM bed at every tap, its plateau stays near the poured packing and a 1:1 mixture un-mixes
+  (coarse fraction top - bottom third 0.7-0.8); 0.4 diameters compacts the one-size bed by 6 points
+  and the mixture by 6 too, to a denser plateau than either powder alone, un-mixing it by 0.18.
 * size_scale = 10: particles and geometry are simulated 10x larger than the real powder. Two
   reasons, both measured here: LIGGGHTS 3.8 refuses an insertion region smaller than 1e-10 m3
   (an absolute floor in Region::volume_mc, "Unable to calculate region volume"), which a bed of
@@ -56,10 +67,12 @@ class Resolution:
 # knee at 2 classes (+3 points for 2x the cost; 3 and 5 classes add 0.7 and 0.4 more for 1.4x
 # and 2.3x). No affordable class set is converged: every bed run says how far it is.
 # quick: a smoke run; default: converged in width, 2 classes; fine: 5 classes.
+# taps: the cap; a run stops once its compaction curve has levelled off (30-60 taps on the test
+# case's beds, docs/dem.md "The tap")
 RESOLUTIONS = {
-    "quick": Resolution("quick", 1, 4.0, 4.0, 5, 1),
-    "default": Resolution("default", 2, 6.0, 5.0, 10, 2),
-    "fine": Resolution("fine", 5, 6.0, 6.0, 20, 3),
+    "quick": Resolution("quick", 1, 4.0, 4.0, 60, 1),
+    "default": Resolution("default", 2, 6.0, 5.0, 100, 2),
+    "fine": Resolution("fine", 5, 6.0, 6.0, 200, 3),
 }
 
 
@@ -113,8 +126,11 @@ class DemSettings:
     hertz_fraction: float = 0.1  # dt must stay below this fraction of the Hertz time
     settle_ke_ratio: float = 1e-5  # translational KE / (bed mass x g x mass-weighted mean diameter)
     max_settle_time_s: float = 0.5  # cap on simulated time for one settling stage
-    tap_height_mm: float = 3.0
-    taps: int | None = None  # None = the resolution's
+    tap_stroke_diameters: float = 0.4  # the tap's stroke in apparatus lengths (see above)
+    tap_height_mm: float | None = None  # or as a real stroke (mm, x size_scale in the deck)
+    taps: int | None = None  # the most taps a run makes; None = the resolution's
+    plateau_window: int = 10  # taps per window of the plateau rule
+    plateau_change: float = 2e-4  # levelled: the windows' mean height changes less than this per tap
     container_diameters: float | None = None
     bed_height_diameters: float | None = None
     max_particles: int = 60000
@@ -159,6 +175,7 @@ TOP = {"contact", "size_scale", "psd_quantiles", "timestep_fraction", "hertz_fra
        "max_settle_time_s", "tap", "fill", "max_particles", "max_particle_steps", "repose", "apparatus", "class_rule"}
 
 APPARATUS = ("case", "mixture")
+MAX_TAPS = 10000
 
 REPOSE_KEYS = {"orifice_diameters": (3.0, 50.0), "plate_diameters": (8.0, 200.0),
                "tip_height_diameters": (2.0, 200.0), "funnel_height_diameters": (3.0, 200.0),
@@ -192,11 +209,21 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
             raise InputError("needs 0 < low < high < 1", file=f, field="dem.psd_quantiles")
         upd["psd_quantiles"] = (lo, hi)
     tap = v.get_table(tab, "tap", file=f, field="dem", default={})
-    v.check_keys(tap, {"tap_height_mm", "taps"}, file=f, field="dem.tap")
+    v.check_keys(tap, {"tap_height_mm", "stroke_diameters", "taps", "plateau_window", "plateau_change"}, file=f,
+                 field="dem.tap")
+    if "tap_height_mm" in tap and "stroke_diameters" in tap:
+        raise InputError("give the stroke once: tap_height_mm (a real stroke) or stroke_diameters (in apparatus "
+                         "lengths)", file=f, field="dem.tap")
     if "tap_height_mm" in tap:
-        upd["tap_height_mm"] = v.get_number(tap, "tap_height_mm", file=f, field="dem.tap", lo=0.01, hi=100.0)
+        upd["tap_height_mm"] = v.get_number(tap, "tap_height_mm", file=f, field="dem.tap", lo=0.001, hi=100.0)
+    if "stroke_diameters" in tap:
+        upd["tap_stroke_diameters"] = v.get_number(tap, "stroke_diameters", file=f, field="dem.tap", lo=0.01, hi=500.0)
     if "taps" in tap:
-        upd["taps"] = v.get_int(tap, "taps", file=f, field="dem.tap", lo=1, hi=10000)
+        upd["taps"] = v.get_int(tap, "taps", file=f, field="dem.tap", lo=1, hi=MAX_TAPS)
+    if "plateau_window" in tap:
+        upd["plateau_window"] = v.get_int(tap, "plateau_window", file=f, field="dem.tap", lo=2, hi=1000)
+    if "plateau_change" in tap:
+        upd["plateau_change"] = v.get_number(tap, "plateau_change", file=f, field="dem.tap", lo=1e-7, hi=0.1)
     fill = v.get_table(tab, "fill", file=f, field="dem", default={})
     v.check_keys(fill, {"container_diameters", "bed_height_diameters", "container"}, file=f, field="dem.fill")
     if "container" in fill:

@@ -98,12 +98,13 @@ def drop_time(geometry: dict) -> float:
     return math.sqrt(2.0 * float(geometry["insert_z_hi_m"]) / GRAVITY)
 
 
-def prior_steps(experiment: str, stages: list[str], chunk_steps: int, max_chunks: int, dt: float,
+def prior_steps(experiment: str, stages: list[str], chunk_steps: int, caps: list[int], dt: float,
                 geometry: dict) -> int:
-    """The steps of a run whose every stage takes its prior time (whole chunks, within its cap)."""
+    """The steps of a run whose every stage takes its prior time (whole chunks, within its cap;
+    ``caps`` per stage, in the order of ``stages``)."""
     chunks_per_fall = drop_time(geometry) / (chunk_steps * dt)
     return 1 + sum(min(max(1, math.ceil(PRIOR_FALLS.get((experiment, stage_kind(s)), PRIOR_FALLBACK)
-                                        * chunks_per_fall)), max_chunks) * chunk_steps for s in stages)
+                                        * chunks_per_fall)), cap) * chunk_steps for s, cap in zip(stages, caps))
 
 
 def work_history(case) -> dict:
@@ -112,6 +113,7 @@ def work_history(case) -> dict:
     prior cannot know: how fast this case's beds settle and, for a heap, how many particles leave
     the plate. Unreadable or foreign files are skipped: history only informs a forecast."""
     from .experiments import experiment as experiment_named
+    from .run_folder import stage_caps
 
     out: dict = {}
     root = Path(case.results_dir()) / "dem"
@@ -128,9 +130,9 @@ def work_history(case) -> dict:
                 continue
             meta = json.loads(read_regular(status.parent / "meta.json", CONFIG_CAP))
             name = str(meta["experiment"])
-            stages = experiment_named(name).stages(meta["protocol"])
+            stages = experiment_named(name).expected_stages(meta["protocol"])
             prior = int(meta["estimated_particles"]) * prior_steps(name, stages, int(meta["chunk_steps"]),
-                                                                   int(meta["max_chunks"]), float(meta["dt"]),
+                                                                   stage_caps(meta), float(meta["dt"]),
                                                                    meta["geometry"])
             ratio = float(st["particle_steps"]) / prior
             if math.isfinite(ratio) and ratio > 0:
@@ -146,9 +148,11 @@ def forecast(rendered, history: dict, probe: Probe | None) -> Forecast:
     from .experiments import experiment as experiment_named
 
     setup = rendered.setup
-    stages = experiment_named(setup.experiment).stages(setup.protocol)
-    steps = prior_steps(setup.experiment, stages, setup.chunk_steps, setup.max_chunks, setup.dt, setup.geometry)
-    steps_cap = 1 + len(stages) * setup.max_chunks * setup.chunk_steps
+    exp = experiment_named(setup.experiment)
+    stages = exp.stages(setup.protocol)
+    steps = prior_steps(setup.experiment, exp.expected_stages(setup.protocol), setup.chunk_steps, setup.stage_caps,
+                        setup.dt, setup.geometry)
+    steps_cap = 1 + sum(setup.stage_caps) * setup.chunk_steps
     seen = history.get(setup.experiment, [])
     basis = "prior"
     if len(seen) >= HISTORY_MIN:
@@ -231,7 +235,7 @@ def measure_probe(profile: Profile, version: str) -> Probe:
 
     case = load_case(PROBE_CASE)
     setup = build_setup(case, "1", "fill", resolution="quick")
-    setup = replace(setup, max_chunks=PROBE_CHUNKS)
+    setup = replace(setup, max_chunks=PROBE_CHUNKS, stage_caps=[PROBE_CHUNKS])
     rendered = render(setup, version, model_name="probe")
     with tempfile.TemporaryDirectory(prefix="packcli-probe-") as tmp:
         folder = Path(tmp)

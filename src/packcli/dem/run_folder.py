@@ -95,6 +95,12 @@ def stage_names(meta: dict) -> list[str]:
     return EXPERIMENTS[meta["experiment"]].stages(meta["protocol"])
 
 
+def stage_caps(meta: dict) -> list[int]:
+    """Each settle stage's cap in chunks, as the deck was rendered with (Experiment.stage_caps)."""
+    return EXPERIMENTS[meta["experiment"]].stage_caps(meta["protocol"], int(meta["max_chunks"]),
+                                                      int(meta["chunk_steps"]) * float(meta["dt"]))
+
+
 class EditedDeck(InputError):
     """The deck or a mesh is not what packcli rendered."""
 

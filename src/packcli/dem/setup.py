@@ -158,6 +158,7 @@ class RunSetup:
     estimated_particles: int
     chunk_steps: int
     max_chunks: int
+    stage_caps: list  # each settle stage's cap in chunks (Experiment.stage_caps)
     settle_ke_ratio: float
     geometry: dict = field(default_factory=dict)
     protocol: dict = field(default_factory=dict)
@@ -300,12 +301,13 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     chunk_time = 0.5 * math.sqrt(d_max / GRAVITY)
     chunk_steps = max(200, int(math.ceil(chunk_time / dt)))
     max_chunks = max(2, int(math.ceil(max(s.max_settle_time_s, 3 * fall_time) / (chunk_steps * dt))))
-    stages = len(exp.stages(protocol))
-    cost = n_est * stages * max_chunks * chunk_steps  # the time caps of every stage: the worst case
+    caps = exp.stage_caps(protocol, max_chunks, chunk_steps * dt)
+    stages = len(caps)
+    cost = n_est * sum(caps) * chunk_steps  # the time caps of every stage: the worst case
     if cost > s.max_particle_steps:
         days = cost / PARTICLE_STEPS_PER_S / 86400
         raise InputError(f"{experiment} of {mixture} at resolution {resolution} could cost {cost:.2g} particle-steps "
-                         f"(~{n_est} particles x {stages * max_chunks * chunk_steps:.3g} steps, the time caps of its "
+                         f"(~{n_est} particles x {sum(caps) * chunk_steps:.3g} steps, the time caps of its "
                          f"{stages} stage(s); ~{days:.3g} days on one core), more than dem.max_particle_steps = "
                          f"{s.max_particle_steps:.3g}: lower dem.max_settle_time_s, a stiffer time step (E) or the "
                          "resolution, or raise the limit", file=str(case.file), field="dem.max_particle_steps")
@@ -317,7 +319,7 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     effects = {eff.name: dict(values) for eff, values in on}
     classes_rcp = class_report(case, mixture, classes, s)
     return RunSetup(experiment, mixture, resolution, int(seed), n_types, wall_type, classes, density, asdict(s.contact),
-                    effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks,
+                    effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks, caps,
                     s.settle_ke_ratio, geometry, protocol, int(mpi), **model,
                     insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type, class_rcp=classes_rcp,
                     convergence=exp.convergence(geometry, classes_rcp["rcp_psd"] - classes_rcp["rcp_classes"]))

@@ -393,7 +393,8 @@ def runs_table(rendered, runs, prices=None) -> pd.DataFrame:
                "wall_time_forecast_s": fc.wall_s if fc and fc.wall_s is not None else math.nan,
                "steps": s.steps, "steps_forecast": fc.steps if fc else math.nan, "cached": s.cached,
                "whitelist_warning": bool(s.whitelist_warnings)}
-        for k in ("bulk_pf", "tap_pf", "bulk_core_pf", "tap_core_pf", "repose_deg", "hausner_ratio", "carr_index",
+        for k in ("bulk_pf", "tap_pf", "tap_pf_last", "tap_pf_se", "bulk_core_pf", "tap_core_pf", "repose_deg",
+                  "hausner_ratio", "carr_index", "taps", "plateau_reached", "segregation", "bulk_segregation",
                   "levelling_points", "particles", "passed_fraction"):
             v = s.result.get(k) if s.result else None
             row[k] = float(v) if v is not None else math.nan

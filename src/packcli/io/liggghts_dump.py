@@ -158,6 +158,26 @@ def inserted_count(folder: str | Path) -> int:
                     "cannot be checked")
 
 
+PRINTED_CAP = 256 << 20  # stdout of a run of thousands of taps is a few tens of MB
+
+
+def printed_lines(folder: str | Path, key: str) -> list[list[str]]:
+    """The words after ``PACKCLI <key>`` of every such line a packcli deck printed (stdout.txt,
+    else log.liggghts), in order; [] when the run printed none."""
+    folder = Path(folder)
+
+    def error(message):
+        return ReadError(f"{folder}: {message}")
+
+    pattern = re.compile(rb"^PACKCLI " + re.escape(key.encode()) + rb" ([^\n]*)$", re.M)
+    for name in ("stdout.txt", "log.liggghts"):
+        p = folder / name
+        if p.exists():
+            raw = read_regular(p, PRINTED_CAP, error=error)
+            return [m.group(1).decode(errors="replace").split() for m in pattern.finditer(raw)]
+    raise ReadError(f"{folder}: neither stdout.txt nor log.liggghts: what the deck printed cannot be read")
+
+
 def write_dump(path: str | Path, frames) -> None:
     """Write frames (timestep, box, columns, data) in the same text format (for tests and tools)."""
     out = io.StringIO()

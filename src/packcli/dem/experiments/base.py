@@ -66,6 +66,16 @@ class Experiment:
         """The settle stages of a run, in the order the deck prints them."""
         raise NotImplementedError
 
+    def stage_caps(self, protocol: dict, max_chunks: int, chunk_time: float) -> list[int]:
+        """Each stage's time cap in settle chunks, in the order of stages(): ``max_chunks`` (the
+        run's cap, from the pour) unless a stage's physics has a shorter time of its own."""
+        return [int(max_chunks)] * len(self.stages(protocol))
+
+    def expected_stages(self, protocol: dict) -> list[str]:
+        """The stages a run is expected to go through (a deck that stops itself early, as the
+        tap's plateau rule does, prints fewer than its caps allow): what the cost prior counts."""
+        return self.stages(protocol)
+
     def default_mixtures(self, case) -> list[str]:
         return list(case.mixtures)
 
@@ -91,16 +101,31 @@ def rendered_radii(meta) -> list[float]:
     return [c.get("atom_radius_m", 0.5 * c["diameter_m"]) for c in meta["classes"]]
 
 
+def sphere_classes(meta, r):
+    """The size class each sphere belongs to (index into meta["classes"]), by its rendered radius
+    (the checks have made sure every radius is one of them)."""
+    import numpy as np
+
+    radii = np.array(rendered_radii(meta))
+    return np.argmin(np.abs(np.asarray(r, float)[:, None] - radii[None, :]), axis=1)
+
+
 def volume_weights(meta, r):
     """Each sphere's share of its particle's volume: 1 for a sphere, a clump's union volume over
     its spheres' sum for a clump's sphere (the overlaps counted once), by the rendered radius."""
     import numpy as np
 
-    radii = np.array(rendered_radii(meta))
     weights = np.array([c.get("volume_weight", 1.0) for c in meta["classes"]])
     if np.all(weights == 1.0):
         return None
-    return weights[np.argmin(np.abs(np.asarray(r, float)[:, None] - radii[None, :]), axis=1)]
+    return weights[sphere_classes(meta, r)]
+
+
+def particle_diameters(meta, r):
+    """The diameter of the particle each sphere belongs to (a clump's, not its sphere's)."""
+    import numpy as np
+
+    return np.array([c["diameter_m"] for c in meta["classes"]])[sphere_classes(meta, r)]
 
 
 def insertion_too_small(volume: float, case, settings):

@@ -10,7 +10,8 @@ import math
 from pathlib import Path
 
 from ...analysis.checks import PF_RANGE, check_inside, check_population, check_value
-from ...analysis.packing import Container, bulk_packing_fraction, core_packing_fraction
+from ...analysis.compaction import segregation
+from ...analysis.packing import Container, bulk_packing_fraction, core_packing_fraction, sphere_volumes
 from ...constants import GRAVITY
 from ...io.liggghts_dump import inserted_count
 from .base import (
@@ -18,6 +19,7 @@ from .base import (
     Experiment,
     Layout,
     insertion_too_small,
+    particle_diameters,
     read_frames,
     rendered_radii,
     volume_weights,
@@ -30,6 +32,7 @@ from .base import (
 # about CLASS_SENSITIVITY (0.73-0.93 over the three mixtures) times what the classes cost in
 # random close packing.
 PERIODIC_WIDTH = 6.0
+MIN_WINDOWS = 3  # a plateau is judged from the third window of taps on (the fit needs the start)
 CLASS_SENSITIVITY = 0.85
 CONVERGED_PF = 0.005
 
@@ -56,10 +59,32 @@ def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: floa
                     box_z_lo_m=-2.0 * d_max, box_z_hi_m=lid + d_max, lid_z_m=lid, solid_volume_m3=v_solid,
                     solid_mass_kg=v_solid * density)
     v_pour = math.sqrt(2 * GRAVITY * (z_ins + h_ins))
-    v_tap = math.sqrt(2 * GRAVITY * s.tap_height_mm * 1e-3)
-    protocol = dict(taps=taps, tap_height_m=s.tap_height_mm * 1e-3, tap_impact_velocity=v_tap)
-    return Layout(geometry, protocol, max(v_pour, v_tap if taps else 0.0), v_solid,
+    protocol = tap_protocol(s, taps, apparatus, d_max) if taps else dict(taps=0)
+    return Layout(geometry, protocol, max(v_pour, protocol.get("tap_impact_velocity", 0.0)), v_solid,
                   math.sqrt(2 * (z_ins + h_ins) / GRAVITY))
+
+
+def tap_protocol(s, taps: int, apparatus: float, d_max: float) -> dict:
+    """The taps of a run as plain data: the stroke in the simulated frame (a length of the
+    apparatus, so it keeps its ratio to the particles at any size_scale), the impact speed, the
+    plateau rule, and the taps after which the deck dumps the bed and tests the rule."""
+    if s.tap_height_mm is not None:
+        stroke, basis = s.tap_height_mm * 1e-3 * s.size_scale, f"{s.tap_height_mm:g} mm real x size_scale"
+    else:
+        stroke, basis = s.tap_stroke_diameters * apparatus, f"{s.tap_stroke_diameters:g} apparatus lengths"
+    w = int(s.plateau_window)
+    every = max(1, w // 2)
+    # every tap of the first window (the steep start), then every half window and the cap
+    dump_taps = [i for i in range(1, taps + 1) if i <= w or i % every == 0 or i == taps]
+    # the rule compares the mean height of window k with window k-1, from the third window on
+    check_taps = [k * w for k in range(MIN_WINDOWS, taps // w + 1)]
+    v = math.sqrt(2 * GRAVITY * stroke)
+    # a tap's time cap: the flight of a particle thrown up at the impact speed, plus 50 settle
+    # chunks (measured: taps of up to 4 apparatus lengths settle in 8-38 chunks on the test case)
+    settle_cap = 2 * v / GRAVITY + 25 * math.sqrt(d_max / GRAVITY)
+    return dict(taps=taps, tap_height_m=stroke, stroke_basis=basis, stroke_diameters=stroke / apparatus,
+                tap_impact_velocity=v, tap_settle_cap_s=settle_cap, plateau_window=w,
+                plateau_change=float(s.plateau_change), dump_taps=dump_taps, check_taps=check_taps)
 
 
 def bed_convergence(geometry: dict, class_cost: float) -> dict:
@@ -121,10 +146,19 @@ def read_fill(folder: Path, meta: dict) -> dict:
     where = f"{Path(folder) / 'fill.dump'}"
     check_bed(frame, meta, inserted, where)
     bulk, core = packing(frame, container(meta), where, meta)
+    mixed = bed_segregation(frame, meta)
     return {"bulk_pf": bulk["pf"], "bulk_total_pf": bulk["pf_total"], "bulk_core_pf": core["pf"],
             "bulk_core_pf_sem": core["sem"],
             "bed_height_m": bulk["bed_height"], "particles": bulk["n"],
-            "bed_height_diameters": bulk["bed_height"] / max(cl["diameter_m"] for cl in meta["classes"])}
+            "bed_height_diameters": bulk["bed_height"] / max(cl["diameter_m"] for cl in meta["classes"]),
+            "bulk_segregation": mixed["index"]}
+
+
+def bed_segregation(frame, meta) -> dict:
+    """How far a bed has un-mixed by size (packcli.analysis.compaction.segregation)."""
+    _, _, z, r = frame.spheres()
+    w = volume_weights(meta, r)
+    return segregation(z, particle_diameters(meta, r), sphere_volumes(r) * (1.0 if w is None else w))
 
 
 class Fill(Experiment):

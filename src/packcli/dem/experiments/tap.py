@@ -1,33 +1,44 @@
-"""Tap settling (tap density): the fill, then N taps in the container frame — lifting by h and
+"""Tap settling (tap density): the fill, then taps in the container frame — lifting by h and
 dropping is a free fall of cup and powder together, then the cup stops: every particle hits at
-v = sqrt(2 g h) (ASTM B527: 3 mm). Tap PF after the last tap, the compaction curve, Hausner
-ratio and Carr index (``[dem.tap]``)."""
+v = sqrt(2 g h). The lab taps until the volume stops changing (ASTM B527 / ISO 3953), so the deck
+taps until its compaction curve levels off or the cap (``[dem.tap]``, dem_table.py: the stroke
+and why), and the tap PF is the plateau of the fitted compaction law
+(packcli.analysis.compaction), the last measured bed beside it; with the Hausner ratio, the Carr
+index and how far tapping has un-mixed the bed (coarse fraction, top third - bottom third)."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 
 from ...analysis.checks import HAUSNER_RANGE, PF_RANGE, check_value
+from ...analysis.compaction import fit_compaction
 from ...analysis.packing import bulk_packing_fraction
-from ...errors import ReadError
+from ...case.dem_table import MAX_TAPS
+from ...errors import InputError, ReadError
+from ...io.liggghts_dump import printed_lines
 from .base import meta_number, read_frames, volume_weights
 from .fill import (
     BED_GEOMETRY,
+    MIN_WINDOWS,
     Fill,
     bed_layout,
+    bed_segregation,
     check_bed,
     container,
     packing,
     read_fill,
 )
 
-MAX_TAPS = 10000  # as [dem.tap] taps
+# what the cost forecast expects before a case has runs of its own: the beds of the test case
+# levelled after 30-60 taps at the default stroke (docs/dem.md, "The tap")
+EXPECTED_TAPS = 40
 
 
 def levelling(curve: np.ndarray) -> float:
-    """How far a compaction curve had levelled off: PF change over its last quarter of taps
+    """How far a compaction curve had levelled off: PF change over its last quarter of points
     (percentage points; small = levelled)."""
     if len(curve) < 4:
         return float("nan")
@@ -35,28 +46,63 @@ def levelling(curve: np.ndarray) -> float:
     return float(100.0 * (curve[-1] - curve[-1 - k]))
 
 
+def stop_tap(folder: Path, protocol: dict, where: str) -> int:
+    """The tap the deck stopped on when the plateau rule held (0: it tapped to the cap)."""
+    lines = printed_lines(folder, "taps_done")
+    try:
+        n = int(float(lines[-1][0]))
+    except (IndexError, ValueError):
+        raise ReadError(f"{where}: the deck printed no 'PACKCLI taps_done' line") from None
+    if n != 0 and n not in protocol["check_taps"]:
+        raise ReadError(f"{where}: the deck says it stopped at tap {n}, where its rule is never tested")
+    return n
+
+
 def read_tap(folder: Path, meta: dict) -> dict:
     out = read_fill(folder, meta)
     box = container(meta)
-    taps = meta["protocol"]["taps"]
-    frames = read_frames(folder, meta, "taps.dump", taps)
+    p = meta["protocol"]
     where = f"{Path(folder) / 'taps.dump'}"
-    if len(frames) != taps:
-        raise ReadError(f"{where}: {len(frames)} frames for {taps} taps")
-    for i, f in enumerate(frames, start=1):
-        check_bed(f, meta, out["particles"], f"{where} (tap {i})")
-    curve = np.array([check_value("tap PF", bulk_packing_fraction(*f.spheres(), box,
-                                                                  weights=volume_weights(meta, f.col("radius")))["pf"],
-                                  *PF_RANGE, f"{where} (tap {i})") for i, f in enumerate(frames, start=1)])
+    stopped = stop_tap(folder, p, where)
+    done = stopped or int(p["taps"])
+    taps = [t for t in p["dump_taps"] if t <= done]
+    frames = read_frames(folder, meta, "taps.dump", len(taps))
+    if len(frames) != len(taps):
+        raise ReadError(f"{where}: {len(frames)} frames for the {len(taps)} taps dumped up to tap {done}")
+    curve, mixed = [], []
+    for t, f in zip(taps, frames):
+        check_bed(f, meta, out["particles"], f"{where} (tap {t})")
+        r = f.col("radius")
+        curve.append(check_value("tap PF", bulk_packing_fraction(*f.spheres(), box, weights=volume_weights(meta, r))["pf"],
+                                 *PF_RANGE, f"{where} (tap {t})"))
+        mixed.append(bed_segregation(f, meta))
+    curve = np.array(curve)
     last, core = packing(frames[-1], box, where, meta)
-    tap_pf = float(curve[-1])
+    fit = fit_compaction(taps, curve, out["bulk_pf"])
+    # the plateau where the law fixes one; else the bed as the last tap left it
+    plateau = fit["ok"] and not fit["note"]
+    tap_pf = check_value("tap PF (plateau of the compaction law)", fit["asymptote"], *PF_RANGE, where) \
+        if plateau else float(curve[-1])
     check_value("Hausner ratio", tap_pf / out["bulk_pf"], *HAUSNER_RANGE, where)
     out.update({
-        "tap_pf": tap_pf, "tap_total_pf": last["pf_total"], "tap_core_pf": core["pf"], "tap_core_pf_sem": core["sem"],
-        "taps": taps, "compaction_curve": curve.tolist(), "levelling_points": levelling(curve),
+        "tap_pf": tap_pf, "tap_pf_se": fit["asymptote_se"] if plateau else float("nan"),
+        "tap_pf_basis": "plateau of the compaction law" if plateau else f"last tap ({fit['note']})",
+        "tap_pf_last": float(curve[-1]), "tap_total_pf": last["pf_total"], "tap_core_pf": core["pf"],
+        "tap_core_pf_sem": core["sem"], "taps": done, "plateau_reached": bool(stopped),
+        "compaction_taps": taps, "compaction_curve": curve.tolist(), "levelling_points": levelling(curve),
+        "compaction_fit": fit,
         "hausner_ratio": tap_pf / out["bulk_pf"], "carr_index": 100.0 * (1.0 - out["bulk_pf"] / tap_pf),
+        "segregation": mixed[-1]["index"], "coarse_top": mixed[-1]["coarse_top"],
+        "coarse_bottom": mixed[-1]["coarse_bottom"], "segregation_curve": [m["index"] for m in mixed],
     })
     return out
+
+
+def check_taps_list(protocol: dict, key: str, taps: int, file: str):
+    xs = protocol.get(key)
+    if not isinstance(xs, list) or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= taps
+                                           for x in xs) or xs != sorted(set(xs)):
+        raise InputError(f"must be a rising list of tap numbers within 1..{taps}", file=file, field=f"protocol.{key}")
 
 
 class Tap(Fill):
@@ -66,14 +112,31 @@ class Tap(Fill):
     def stages(self, protocol):
         return ["fill"] + [f"tap{i}" for i in range(1, int(protocol["taps"]) + 1)]
 
+    def stage_caps(self, protocol, max_chunks, chunk_time):
+        tap = min(int(max_chunks), max(2, math.ceil(float(protocol["tap_settle_cap_s"]) / chunk_time)))
+        return [int(max_chunks)] + [tap] * int(protocol["taps"])
+
+    def expected_stages(self, protocol):
+        return self.stages(protocol)[:1 + min(int(protocol["taps"]), EXPECTED_TAPS)]
+
     def check_meta(self, meta, file):
         super().check_meta(meta, file)
-        meta_number(meta["protocol"], "taps", 1, MAX_TAPS, True, file=file, field="protocol")
+        p = meta["protocol"]
+        taps = int(meta_number(p, "taps", 1, MAX_TAPS, True, file=file, field="protocol"))
+        meta_number(p, "plateau_window", 2, 1000, True, file=file, field="protocol")
+        meta_number(p, "plateau_change", 0, 1, False, file=file, field="protocol")
+        meta_number(p, "tap_settle_cap_s", 1e-6, 1e3, False, file=file, field="protocol")
+        check_taps_list(p, "dump_taps", taps, file)
+        check_taps_list(p, "check_taps", taps, file)
+        if p["dump_taps"][-1] != taps or any(t % p["plateau_window"] or t // p["plateau_window"] < MIN_WINDOWS
+                                             for t in p["check_taps"]) or not set(p["check_taps"]) <= set(p["dump_taps"]):
+            raise InputError("the taps dumped and tested do not follow packcli's schedule", file=file, field="protocol")
 
     def read_results(self, folder, meta):
         return read_tap(folder, meta)
 
 
 TAP = Tap(name="tap", template="tap_settling.lmp.j2", observables=("bulk_pf", "tap_pf"),
-          result_columns=("bulk_pf", "bulk_core_pf", "tap_pf", "tap_core_pf", "hausner_ratio", "carr_index"),
+          result_columns=("bulk_pf", "bulk_core_pf", "tap_pf", "tap_pf_last", "tap_core_pf", "hausner_ratio",
+                          "carr_index", "taps", "plateau_reached", "segregation"),
           geometry_keys=BED_GEOMETRY)

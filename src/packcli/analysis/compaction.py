@@ -1,0 +1,111 @@
+"""A tap test's compaction curve: where it levels off, the plateau from a standard law, and how
+far tapping has un-mixed the bed.
+
+* The law: the stretched exponential rho(N) = rho_inf - (rho_inf - rho_0) exp(-(N/tau)^beta)
+  (Philippe & Bideau, Europhys. Lett. 60, 677 (2002): vertical tapping of a packing relaxes to a
+  steady state along it; packing-notes). rho_0 is the poured bed (N = 0) as measured; rho_inf,
+  tau and beta are fitted (scipy's bounded least squares), rho_inf's standard error from the
+  fit's covariance scaled by its residuals. The law is monotone, so rho_inf is kept beyond the
+  mean of the last three points in the direction the bed went; a curve that falls (a bed that
+  dilates or un-mixes) fits with rho_inf below rho_0.
+* Levelled: the relative change of the packing over the last ``window`` taps is below
+  ``window x change_per_tap`` (the rule the deck stops on, applied here to the analysed curve).
+* Segregation: the volume fraction of coarse particles (diameter above the geometric middle of
+  the bed's size range) in the top third of the bed's solid volume minus that in the bottom
+  third (positive: coarse on top, the Brazil-nut direction). Identical spheres give 0.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+LAW = "stretched exponential (Philippe & Bideau 2002)"
+TAU_RANGE = (0.05, 1e6)  # taps
+BETA_RANGE = (0.05, 3.0)
+
+
+def stretched_exponential(n, rho_inf, tau, beta, rho_0):
+    n = np.asarray(n, float)
+    return rho_inf - (rho_inf - rho_0) * np.exp(-np.power(n / tau, beta))
+
+
+def fit_compaction(taps, pf, pf_0: float) -> dict:
+    """Fit the compaction law to ``pf`` measured after ``taps`` taps (the poured bed ``pf_0`` at
+    N = 0). Returns the asymptote and its standard error, tau, beta, the residual RMS; ``ok`` is
+    False (with ``note``) when the points cannot fix three parameters."""
+    from scipy.optimize import curve_fit
+
+    n = np.asarray(taps, float)
+    y = np.asarray(pf, float)
+    out = {"law": LAW, "ok": False, "points": int(len(n)), "asymptote": float("nan"), "asymptote_se": float("nan"),
+           "tau": float("nan"), "beta": float("nan"), "rms": float("nan"), "note": ""}
+    good = np.isfinite(n) & np.isfinite(y) & (n > 0)
+    n, y = n[good], y[good]
+    if len(n) < 4 or not math.isfinite(pf_0):
+        out["note"] = f"{len(n)} tapped points: too few to fit three parameters"
+        return out
+    x = np.concatenate([[0.0], n])
+    z = np.concatenate([[pf_0], y])
+    span = max(float(np.ptp(z)), 1e-4)
+    # the law is monotone: its plateau lies beyond where the bed already is (the mean of the last
+    # points, which carries their noise), in the direction the bed went
+    last = float(np.mean(y[-min(3, len(y)):]))
+    lo, hi = (last, 1.0) if last >= pf_0 else (0.0, last)
+    best = None
+    # a few starting points in tau (the fit is not convex in it); the lowest residual wins
+    for tau0 in (1.0, max(1.0, n.max() / 10), max(1.0, n.max() / 2)):
+        try:
+            p, cov = curve_fit(lambda t, a, b, c: stretched_exponential(t, a, b, c, pf_0), x, z,
+                               p0=[last + (1e-6 if last >= pf_0 else -1e-6), tau0, 0.7],
+                               bounds=([lo, TAU_RANGE[0], BETA_RANGE[0]], [hi, TAU_RANGE[1], BETA_RANGE[1]]),
+                               maxfev=20000)
+        except (RuntimeError, ValueError):
+            continue
+        r = z - stretched_exponential(x, *p, pf_0)
+        rss = float(r @ r)
+        if best is None or rss < best[2]:
+            best = (p, cov, rss)
+    if best is None:
+        out["note"] = "the fit did not converge"
+        return out
+    p, cov, rss = best
+    dof = max(1, len(z) - 3)
+    se = math.sqrt(cov[0, 0]) if np.all(np.isfinite(cov)) and cov[0, 0] >= 0 else float("inf")
+    out.update(asymptote=float(p[0]), asymptote_se=float(se), tau=float(p[1]), beta=float(p[2]),
+               rms=math.sqrt(rss / dof), ok=bool(math.isfinite(se)))
+    if not out["ok"]:
+        out["note"] = "the asymptote is not determined by the points (infinite covariance)"
+    elif se > max(span, 0.005):
+        out["note"] = (f"the asymptote's uncertainty ({100 * se:.2g} points) exceeds the whole change seen: the "
+                       "curve has not begun to level off")
+    return out
+
+
+def levelled(pf, window: int, change_per_tap: float) -> bool:
+    """Whether the last ``window`` points changed by less than ``window x change_per_tap``
+    relative to the last (points one tap apart, or the windowed rule on the deck's own measure)."""
+    y = np.asarray(pf, float)
+    if len(y) <= window or not np.all(np.isfinite(y[-window - 1:])):
+        return False
+    return bool(abs(y[-1] - y[-1 - window]) <= window * change_per_tap * abs(y[-1]))
+
+
+def segregation(z, diameter, volume) -> dict:
+    """Coarse-particle volume fraction in the top and bottom thirds of the bed (by solid volume,
+    ordered by height) and their difference. ``diameter``: the size of the particle each sphere
+    belongs to (a clump's, not its sphere's); ``volume``: each sphere's volume share."""
+    z, d, vol = (np.asarray(a, float) for a in (z, diameter, volume))
+    nan = float("nan")
+    if len(z) < 3 or not np.all(np.isfinite(vol)) or vol.sum() <= 0:
+        return {"coarse_top": nan, "coarse_bottom": nan, "index": nan, "coarse_all": nan, "split_m": nan}
+    split = math.sqrt(d.min() * d.max())
+    coarse = d > split * (1 + 1e-9)
+    order = np.argsort(z, kind="stable")
+    cum = np.cumsum(vol[order])
+    third = cum[-1] / 3.0
+    bottom, top = order[cum <= third], order[cum > 2.0 * third]
+    frac = [float(vol[i][coarse[i]].sum() / vol[i].sum()) if len(i) else nan for i in (top, bottom)]
+    return {"coarse_top": frac[0], "coarse_bottom": frac[1], "index": frac[0] - frac[1],
+            "coarse_all": float(vol[coarse].sum() / vol.sum()), "split_m": float(split)}
