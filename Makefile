@@ -6,6 +6,7 @@ RESOLUTION ?= quick
 REPLICATES ?= 2
 JOBS ?= 2
 CANDIDATES ?= cohesion,adhesion_eepa,rolling_resistance,wall_friction,wall_adhesion
+DIAGNOSE_CANDIDATES ?= psd_width,shape,adhesion_eepa,cohesion,rolling_resistance
 EFFECT ?= adhesion_eepa
 DEM_OPTS = --resolution $(RESOLUTION) --replicates $(REPLICATES) --jobs $(JOBS)
 
@@ -37,14 +38,24 @@ dem: install
 	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) --model cpm:classes=8 --model table:edem \
 	  -o $(OUT)/dem-$(RESOLUTION)
 
-# The validation loop on the paper case (about two hours on 2 cores; every run is cached): which
-# effect is missing, EFFECT calibrated on the two angles of repose only, Table 2 before and after
-loop: dem
-	packcli diagnose $(CASE) --candidates $(CANDIDATES) $(DEM_OPTS) -o $(CASE)/results/diagnose-baseline-$(RESOLUTION)
+# The validation loop on the paper case (#13; every run is cached, so a rerun only prints): the
+# baseline DEM (taps to the plateau, both heaps) beside random close packing and the paper's own
+# models; which effect is missing (the pure powders' tap PFs and both angles, every candidate);
+# EFFECT calibrated on the two angles of repose only, as the paper did; Table 2 before and after;
+# the points as docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep first.
+LOOP_MODELS = --model dem:resolution=$(RESOLUTION) --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) \
+  --model rcp --model table:edem --model table:desmond
+loop: install
+	packcli sweep $(CASE) $(DEM_OPTS)
+	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) --model rcp --model table:edem --model table:desmond \
+	  -o $(OUT)/loop-baseline
+	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap.csv --candidates $(DIAGNOSE_CANDIDATES) \
+	  $(DEM_OPTS) -o $(OUT)/diagnose-baseline
 	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
-	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) \
-	  --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) --model table:edem --model table:desmond \
-	  -o $(OUT)/loop
+	packcli sweep $(CASE) --model baseline_$(EFFECT) $(DEM_OPTS)
+	packcli compare $(CASE) $(LOOP_MODELS) -o $(OUT)/loop
+	cp $(OUT)/loop/points.csv docs/results/paper-loop.csv
+	packcli history $(CASE)
 	packcli report $(CASE)
 
 demo: analytic dem

@@ -3,7 +3,8 @@
 spheres, the side-periodic cell 6 x 5 apparatus lengths, the apparatus = the case's largest D50,
 0.75 mm), a fixed number of taps at each stroke (in apparatus lengths), the plateau rule off, for
 the one-size beds and the 1:1 mixture: the poured PF, the PF after the last tap, the plateau of the
-fitted compaction law with its standard error, and the segregation (coarse volume fraction in the
+fitted compaction law with its standard error (empty where the curve had not begun to level
+off), and the segregation (coarse volume fraction in the
 top third of the bed minus the bottom third) after the pour and after the last tap.
 
     python benchmarks/tap_strength.py [--strokes 0.13,0.4,1.33,4,40] [--mixtures 1:0,1:1,0:1]
@@ -28,6 +29,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 import pandas as pd  # noqa: E402
 
+from packcli.analysis.compaction import fit_compaction  # noqa: E402
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.dem.cost import forecast, makespan, probe  # noqa: E402
 from packcli.dem.experiments import read_results  # noqa: E402
@@ -82,10 +84,13 @@ def main():
     for i, (stroke, mix, seed, _) in enumerate(jobs):
         st = done[i]
         r = st.result if st.ok else {}
-        fit = r.get("compaction_fit", {})
+        # the law fitted here, not read from result.json: a cached run keeps the fit of the code that ran it
+        fit = fit_compaction(r["compaction_taps"], r["compaction_curve"], r["bulk_pf"]) if r else {}
+        plateau = bool(fit) and fit["ok"] and not fit["note"]
         rows.append(dict(stroke_diameters=stroke, mixture=mix, seed=seed, particles=r.get("particles"),
-                         bulk_pf=r.get("bulk_pf"), last_pf=r.get("tap_pf_last"), plateau_pf=fit.get("asymptote"),
-                         plateau_se=fit.get("asymptote_se"), tau_taps=fit.get("tau"), beta=fit.get("beta"),
+                         bulk_pf=r.get("bulk_pf"), last_pf=r.get("tap_pf_last"),
+                         plateau_pf=fit["asymptote"] if plateau else None, plateau_se=fit["asymptote_se"] if plateau else None,
+                         tau_taps=fit.get("tau"), beta=fit.get("beta"),
                          hausner=r.get("tap_pf_last", float("nan")) / r.get("bulk_pf", float("nan")) if r else None,
                          segregation_poured=r.get("bulk_segregation"), segregation_tapped=r.get("segregation"),
                          wall_s=round(st.wall_time_s, 1), status=st.status if st.ok else f"{st.status}/{st.failure}"))

@@ -34,7 +34,9 @@ def stretched_exponential(n, rho_inf, tau, beta, rho_0):
 def fit_compaction(taps, pf, pf_0: float) -> dict:
     """Fit the compaction law to ``pf`` measured after ``taps`` taps (the poured bed ``pf_0`` at
     N = 0). Returns the asymptote and its standard error, tau, beta, the residual RMS; ``ok`` is
-    False (with ``note``) when the points cannot fix three parameters."""
+    False (with ``note``) when the points cannot fix three parameters, and ``note`` says why an
+    asymptote is not a plateau (it ran to its bound, or its error exceeds a quarter of the
+    curve's whole change, at least half a point)."""
     from scipy.optimize import curve_fit
 
     n = np.asarray(taps, float)
@@ -77,9 +79,11 @@ def fit_compaction(taps, pf, pf_0: float) -> dict:
                rms=math.sqrt(rss / dof), ok=bool(math.isfinite(se)))
     if not out["ok"]:
         out["note"] = "the asymptote is not determined by the points (infinite covariance)"
-    elif se > max(span, 0.005):
-        out["note"] = (f"the asymptote's uncertainty ({100 * se:.2g} points) exceeds the whole change seen: the "
-                       "curve has not begun to level off")
+    elif p[0] >= hi - 1e-3 and hi == 1.0:
+        out["note"] = "the asymptote ran to its bound: the curve has not begun to level off"
+    elif se > max(span / 4, 0.005):
+        out["note"] = (f"the asymptote's uncertainty ({100 * se:.2g} points) exceeds a quarter of the change seen: "
+                       "the curve has not begun to level off")
     return out
 
 

@@ -1,7 +1,9 @@
 """What a run will cost before it runs: particles, steps and a wall-time forecast.
 
-* Steps: every settle stage runs in chunks of ``chunk_steps`` until its gate closes, at most
-  ``max_chunks`` (the time cap). How many chunks a stage takes is not known before it runs; the
+* Steps: every settle stage runs in chunks of ``chunk_steps`` until its gate closes, at most its
+  cap (Experiment.stage_caps: the run's ``max_chunks``, a tap its own). How many chunks a stage
+  takes is not known before it runs, nor how many taps a tap run makes before its curve levels
+  off (Experiment.expected_stages); the
   prior is the median measured on the project's DEM test runs (PRIOR_FALLS), and once the case
   has HISTORY_MIN recorded runs of an experiment, the prior is scaled by the median ratio of
   their measured particle-steps (status.json) to what the prior said for them. The cap is
@@ -45,7 +47,9 @@ from .setup import build_setup
 # +60 %). In fall times rather than chunks because a chunk is sqrt(d_max / g) long: a bed of fine
 # particles in a case's one apparatus takes more chunks to settle (measured on the paper case's
 # S bed: 1.7x the chunks of its L-rich beds).
-PRIOR_FALLS = {("fill", "fill"): 2.3, ("tap", "fill"): 2.1, ("tap", "tap"): 2.1, ("repose", "heap"): 5.5}
+# a tap at the default stroke (0.4 apparatus lengths) settles in 1.3-1.4 fall times on the test
+# case's beds (benchmarks/tap_strength.py; the 3 mm taps before took 2.1, 4-diameter strokes 3.0)
+PRIOR_FALLS = {("fill", "fill"): 2.3, ("tap", "fill"): 2.1, ("tap", "tap"): 1.4, ("repose", "heap"): 5.5}
 PRIOR_FALLBACK = 3.0
 HISTORY_MIN = 3  # runs of a stage before the case's own history replaces the prior
 PROBE_CHUNKS = 30

@@ -1,0 +1,107 @@
+"""The tap protocol from case to deck (stroke, schedule, caps) and, with LIGGGHTS, what it does to
+a bed: compaction to a plateau, the plateau from the law, segregation."""
+
+import dataclasses
+import math
+import re
+
+import numpy as np
+import pytest
+
+from packcli.constants import GRAVITY
+from packcli.dem.render import render
+from packcli.dem.setup import build_setup
+
+
+def _tap(case, scale=None, **settings):
+    s = dataclasses.replace(case.dem, **settings)
+    if scale is not None:
+        s = dataclasses.replace(s, size_scale=scale)
+    return build_setup(case, "1:1", "tap", resolution="quick", settings=s)
+
+
+def test_the_stroke_keeps_its_ratio_to_the_particles_at_any_size_scale(dem_case):
+    # Froude similarity: the impact v^2 / (g d) = 2 h / d is what the particles feel; simulating them
+    # 10x or 20x larger must not make the tap gentler
+    a, b = _tap(dem_case, 10.0), _tap(dem_case, 20.0)
+    for s in (a, b):
+        unit = s.geometry["apparatus_length_m"]
+        assert s.protocol["tap_height_m"] == pytest.approx(0.4 * unit)  # the default: 0.4 apparatus lengths
+        assert s.protocol["tap_impact_velocity"] == pytest.approx(math.sqrt(2 * GRAVITY * 0.4 * unit))
+    froude = [s.protocol["tap_impact_velocity"] ** 2 / (GRAVITY * s.geometry["apparatus_length_m"]) for s in (a, b)]
+    assert froude[0] == pytest.approx(froude[1]) == pytest.approx(0.8)
+    assert b.protocol["tap_height_m"] == pytest.approx(2 * a.protocol["tap_height_m"])
+
+
+def test_a_real_stroke_is_simulated_size_scale_times_larger(dem_case):
+    s = _tap(dem_case, 10.0, tap_height_mm=3.0)
+    assert s.protocol["tap_height_m"] == pytest.approx(3e-3 * 10)
+    # the lab's 3 mm is 40 of the 75 um particles: 40 apparatus lengths here too
+    assert s.protocol["stroke_diameters"] == pytest.approx(3.0 / 0.075)
+    assert "3 mm real x size_scale" in s.protocol["stroke_basis"]
+
+
+def test_the_deck_dumps_and_tests_on_the_schedule(dem_case):
+    s = _tap(dem_case, taps=45, plateau_window=10)
+    p = s.protocol
+    assert p["dump_taps"] == list(range(1, 11)) + [15, 20, 25, 30, 35, 40, 45]
+    assert p["check_taps"] == [30, 40]  # from the third window: the curve's start is there to fit
+    deck = render(s, "3.8.0").files["in.deck"].decode()
+    assert deck.count("write_dump all custom taps.dump") == len(p["dump_taps"])
+    assert len(re.findall(r'^if ".*" then "variable stop_tap equal (\d+)" "jump SELF taps_done"$', deck, re.M)) == 2
+    # each tap within its own cap, far below the pour's
+    caps = re.findall(r"^variable n_(\w+) loop (\d+)$", deck, re.M)
+    assert caps[0][0] == "fill" and int(caps[0][1]) == s.max_chunks
+    assert {int(c) for n, c in caps[1:]} == {s.stage_caps[1]} and s.stage_caps[1] < s.max_chunks
+
+
+def test_the_worst_case_counts_each_stage_at_its_own_cap(dem_case):
+    s = _tap(dem_case, taps=45)
+    assert len(s.stage_caps) == 46 and s.stage_caps[0] == s.max_chunks
+    # a tap's cap: the flight of a particle thrown up at the impact speed plus 50 chunks
+    chunk = s.chunk_steps * s.dt
+    flight = 2 * s.protocol["tap_impact_velocity"] / GRAVITY
+    assert s.stage_caps[1] == min(s.max_chunks, math.ceil((flight + 25 * math.sqrt(s.d_max / GRAVITY)) / chunk))
+
+
+# ---------------------------------------------------------------- with LIGGGHTS
+# the test case in the side-periodic cell, every mixture in the same apparatus (the coarse D50):
+# the default stroke and plateau rule, at most 60 taps
+TAPPED = dict(container="periodic", apparatus="case", taps=60)
+
+
+@pytest.mark.liggghts
+def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(dem_runs):
+    _, st = dem_runs("tap", "0:1", **TAPPED)
+    assert st.ok, st.message
+    r = st.result
+    curve = np.array(r["compaction_curve"])
+    # compaction: the bed after its last tap is denser than poured by more than its tap-to-tap scatter
+    assert r["tap_pf_last"] > r["bulk_pf"] + 0.02
+    # monotone within the noise: no window of five dumped taps below the one before it by more than a point
+    means = [curve[i:i + 5].mean() for i in range(0, len(curve) - 4, 5)]
+    assert all(b > a - 0.01 for a, b in zip(means, means[1:])), means
+    # the plateau: reached before the cap or at it by the rule, and the law's plateau not below
+    # where the bed ended (within the scatter of its last points)
+    assert r["plateau_reached"] and r["taps"] <= 60
+    fit = r["compaction_fit"]
+    assert r["tap_pf_basis"] == "plateau of the compaction law" and r["tap_pf"] == fit["asymptote"]
+    assert r["tap_pf"] >= r["tap_pf_last"] - 2 * max(fit["rms"], 1e-3)
+    assert r["hausner_ratio"] == pytest.approx(r["tap_pf"] / r["bulk_pf"])
+    # one size: nothing to segregate
+    assert r["segregation"] == 0.0 and r["bulk_segregation"] == 0.0 and set(r["segregation_curve"]) == {0.0}
+
+
+@pytest.mark.liggghts
+def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(dem_runs):
+    _, mix = dem_runs("tap", "1:1", **TAPPED)
+    assert mix.ok, mix.message
+    m = mix.result
+    # compacted: the plateau 5 % or more above the poured bed (two seeds of benchmarks/tap_strength.py:
+    # Hausner 1.10-1.12, a plateau of 0.64, above the one-size beds' 0.62; strokes of 4 and 40
+    # diameters leave it at 1.02-1.03)
+    assert m["hausner_ratio"] > 1.05 and m["tap_pf"] > m["tap_pf_last"] - 0.005
+    # not un-mixed: the top third holds at most 0.3 more coarse volume fraction than the bottom third
+    # (0.18 in the benchmark; strokes of 1.3, 4 and 40 diameters take the same bed to 0.5-0.8)
+    assert m["segregation"] < 0.3, m["segregation_curve"]
+    assert m["bulk_segregation"] < 0.15  # the pour itself mixes
