@@ -19,7 +19,6 @@ import argparse
 import dataclasses
 import sys
 import tempfile
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,12 +29,10 @@ import pandas as pd  # noqa: E402
 
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.dem.cost import forecast, makespan, probe  # noqa: E402
-from packcli.dem.experiments import read_results  # noqa: E402
 from packcli.dem.profile import Profile  # noqa: E402
 from packcli.dem.render import render  # noqa: E402
-from packcli.dem.runner import execute  # noqa: E402
 from packcli.dem.setup import build_setup  # noqa: E402
-from tables import print_and_write  # noqa: E402
+from tables import print_and_write, run_largest_first  # noqa: E402
 
 PAPER_CASE = ROOT / "cases" / "fe-amorphous-bimodal"
 TOLERANCE = 0.005  # half a point of packing fraction
@@ -110,11 +107,7 @@ def main():
           f"{max(f.particles for f in prices):,} particles, {max(f.wall_s for f in prices) / 60:.1f} min)")
     if args.dry_run:
         return
-    work = Path(args.work)
-    order = sorted(range(len(jobs)), key=lambda i: -prices[i].wall_s)  # largest first
-    with ThreadPoolExecutor(args.jobs) as pool:
-        done = dict(zip(order, pool.map(lambda i: execute(jobs[i][5], work, timeout_s=7200, read_results=read_results),
-                                        order)))
+    done = run_largest_first([j[5] for j in jobs], args.work, args.jobs, prices)
     rows = []
     for i, (mix, w, k, seed, setup, _) in enumerate(jobs):
         st = done[i]

@@ -15,3 +15,19 @@ def print_and_write(df, csv: str | None, float_format: str = "{:.4g}", title: st
     if csv:
         df.round(5).to_csv(csv, index=False)
         print(f"wrote {csv}")
+
+
+def run_largest_first(rendered: list, work, jobs: int, prices: list, timeout_s: float = 7200) -> list:
+    """Run rendered decks (cached under ``work``) on ``jobs`` threads, the dearest forecast first
+    (what the makespan assumes); the statuses in the order given."""
+    from concurrent.futures import ThreadPoolExecutor
+    from pathlib import Path
+
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import execute
+
+    order = sorted(range(len(rendered)), key=lambda i: -(prices[i].wall_s or 0.0))
+    with ThreadPoolExecutor(jobs) as pool:
+        done = dict(zip(order, pool.map(
+            lambda i: execute(rendered[i], Path(work), timeout_s=timeout_s, read_results=read_results), order)))
+    return [done[i] for i in range(len(rendered))]

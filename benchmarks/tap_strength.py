@@ -21,7 +21,6 @@ import argparse
 import dataclasses
 import sys
 import tempfile
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,12 +31,10 @@ import pandas as pd  # noqa: E402
 from packcli.analysis.compaction import fit_compaction  # noqa: E402
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.dem.cost import forecast, makespan, probe  # noqa: E402
-from packcli.dem.experiments import read_results  # noqa: E402
 from packcli.dem.profile import Profile  # noqa: E402
 from packcli.dem.render import render  # noqa: E402
-from packcli.dem.runner import execute  # noqa: E402
 from packcli.dem.setup import build_setup  # noqa: E402
-from tables import print_and_write  # noqa: E402
+from tables import print_and_write, run_largest_first  # noqa: E402
 
 TEST_CASE = ROOT / "tests" / "data" / "dem_case"
 
@@ -75,11 +72,7 @@ def main():
           f"{makespan([f.wall_s for f in prices], args.jobs) / 60:.1f} min")
     if args.dry_run:
         return
-    work = Path(args.work)
-    order = sorted(range(len(jobs)), key=lambda i: -prices[i].wall_s)  # largest first
-    with ThreadPoolExecutor(args.jobs) as pool:
-        done = dict(zip(order, pool.map(lambda i: execute(jobs[i][3], work, timeout_s=7200, read_results=read_results),
-                                        order)))
+    done = run_largest_first([j[3] for j in jobs], args.work, args.jobs, prices)
     rows = []
     for i, (stroke, mix, seed, _) in enumerate(jobs):
         st = done[i]
