@@ -138,3 +138,15 @@ def test_every_random_seed_of_a_deck_is_a_distinct_prime(dem_case):
         seeds += [int(re.search(r"massbased (\d+)", deck).group(1)), int(re.search(r"insert/pack seed (\d+)", deck).group(1))]
         assert len(set(seeds)) == len(seeds)
         assert all(s > 10000 and all(s % d for d in range(2, int(s**0.5) + 1)) for s in seeds)
+
+
+def test_a_heap_is_at_rest_at_ten_times_a_beds_gate(dem_case):
+    # a heap sheds single particles over the plate's rim, each in flight above a bed's gate
+    bed = build_setup(dem_case, "1:1", "tap", resolution="quick")
+    heap = build_setup(dem_case, "1:1", "repose", resolution="quick")
+    assert heap.settle_ke_ratio == pytest.approx(10 * bed.settle_ke_ratio)
+    own = dataclasses.replace(dem_case.dem, repose={**dem_case.dem.repose, "settle_ke_ratio": 3e-6})
+    assert build_setup(dem_case, "1:1", "repose", resolution="quick", settings=own).settle_ke_ratio == 3e-6
+    deck = render(heap, "3.8.0").files["in.deck"].decode()
+    gate = heap.settle_ke_ratio * heap.mean_particle_mass * 9.81 * heap.mean_diameter
+    assert f"variable ke_gate equal {gate:.10g}*atoms" in deck

@@ -488,7 +488,7 @@ def analyse(folder, as_json):
     for k, v in res.items():
         if isinstance(v, float):
             click.echo(f"  {k}: {v:.4g}")
-        elif isinstance(v, int):
+        elif isinstance(v, (int, str)):  # counts, flags and what a number is based on
             click.echo(f"  {k}: {v}")
 
 

@@ -179,7 +179,7 @@ MAX_TAPS = 10000
 
 REPOSE_KEYS = {"orifice_diameters": (3.0, 50.0), "plate_diameters": (8.0, 200.0),
                "tip_height_diameters": (2.0, 200.0), "funnel_height_diameters": (3.0, 200.0),
-               "plate_friction": (0.0, 2.0), "plate_rolling_friction": (0.0, 1.0)}
+               "plate_friction": (0.0, 2.0), "plate_rolling_friction": (0.0, 1.0), "settle_ke_ratio": (1e-12, 1.0)}
 
 
 def parse_dem(tab: dict, *, file) -> DemSettings:

@@ -320,6 +320,6 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     classes_rcp = class_report(case, mixture, classes, s)
     return RunSetup(experiment, mixture, resolution, int(seed), n_types, wall_type, classes, density, asdict(s.contact),
                     effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks, caps,
-                    s.settle_ke_ratio, geometry, protocol, int(mpi), **model,
+                    exp.settle_ke_ratio(s), geometry, protocol, int(mpi), **model,
                     insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type, class_rcp=classes_rcp,
                     convergence=exp.convergence(geometry, classes_rcp["rcp_psd"] - classes_rcp["rcp_classes"]))

@@ -66,6 +66,10 @@ class Experiment:
         """The settle stages of a run, in the order the deck prints them."""
         raise NotImplementedError
 
+    def settle_ke_ratio(self, settings) -> float:
+        """The settle gate: translational KE / (particles x m g d) at which a stage is at rest."""
+        return settings.settle_ke_ratio
+
     def stage_caps(self, protocol: dict, max_chunks: int, chunk_time: float) -> list[int]:
         """Each stage's time cap in settle chunks, in the order of stages(): ``max_chunks`` (the
         run's cap, from the pour) unless a stage's physics has a shorter time of its own."""

@@ -38,6 +38,12 @@ from .base import (
 
 DEFAULTS = {"orifice_diameters": 8.0, "plate_diameters": 24.0, "tip_height_diameters": 10.0,
             "funnel_height_diameters": 10.0}
+# A heap's settle gate is HEAP_KE_FACTOR x a bed's ([dem.repose] settle_ke_ratio sets it): a heap
+# keeps shedding single particles over the plate's rim, each of them in flight carrying more than a
+# bed's gate. Measured on the paper case's S heap (quick, 33,440 poured, 13,600 on the plate): for
+# its last 120 chunks the KE ratio hovered at 3e-5 - 3e-4 while 30 particles (0.2 %) left, and the
+# time cap ended it unsettled with its angle fixed (22.6 +- 0.6 deg from the last dump).
+HEAP_KE_FACTOR = 10.0
 # The plate is the fixed-funnel method's base. A case may make it a surface of its own
 # ([dem.repose] plate_friction, plate_rolling_friction): rough, so that it holds the heap's bottom
 # layer (with the walls' friction 0.5, heaps of 0.5 mm and 1 mm spheres did not hold at all; a
@@ -185,6 +191,9 @@ class Repose(Experiment):
 
     def stages(self, protocol):
         return ["heap"]
+
+    def settle_ke_ratio(self, settings):
+        return (settings.repose or {}).get("settle_ke_ratio", HEAP_KE_FACTOR * settings.settle_ke_ratio)
 
     def default_mixtures(self, case):
         """Where an angle was measured (the pure powders in the paper): a fines-rich funnel is the
