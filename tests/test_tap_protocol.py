@@ -55,6 +55,20 @@ def test_the_deck_dumps_and_tests_on_the_schedule(dem_case):
     assert {int(c) for n, c in caps[1:]} == {s.stage_caps[1]} and s.stage_caps[1] < s.max_chunks
 
 
+def test_every_tap_the_rule_is_tested_on_is_dumped_whatever_the_window(dem_case):
+    from packcli.dem.run_folder import check_meta
+    from packcli.errors import InputError
+
+    s = _tap(dem_case, taps=50, plateau_window=7)
+    assert s.protocol["check_taps"] == [21, 28, 35, 42, 49]
+    assert set(s.protocol["check_taps"]) <= set(s.protocol["dump_taps"]) and s.protocol["dump_taps"][-1] == 50
+    meta = render(s, "3.8.0").meta
+    check_meta(meta, "meta.json")  # what packcli renders, packcli reads back
+    meta["protocol"]["dump_taps"] = []
+    with pytest.raises(InputError, match="protocol.dump_taps"):
+        check_meta(meta, "meta.json")
+
+
 def test_the_worst_case_counts_each_stage_at_its_own_cap(dem_case):
     s = _tap(dem_case, taps=45)
     assert len(s.stage_caps) == 46 and s.stage_caps[0] == s.max_chunks

@@ -32,7 +32,6 @@ from .base import (
 # about CLASS_SENSITIVITY (0.73-0.93 over the three mixtures) times what the classes cost in
 # random close packing.
 PERIODIC_WIDTH = 6.0
-MIN_WINDOWS = 3  # a plateau is judged from the third window of taps on (the fit needs the start)
 CLASS_SENSITIVITY = 0.85
 CONVERGED_PF = 0.005
 
@@ -64,6 +63,9 @@ def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: floa
                   math.sqrt(2 * (z_ins + h_ins) / GRAVITY))
 
 
+MIN_WINDOWS = 3  # a plateau is judged from the third window of taps on (the fit needs the start)
+
+
 def tap_protocol(s, taps: int, apparatus: float, d_max: float) -> dict:
     """The taps of a run as plain data: the stroke in the simulated frame (a length of the
     apparatus, so it keeps its ratio to the particles at any size_scale), the impact speed, the
@@ -74,8 +76,9 @@ def tap_protocol(s, taps: int, apparatus: float, d_max: float) -> dict:
         stroke, basis = s.tap_stroke_diameters * apparatus, f"{s.tap_stroke_diameters:g} apparatus lengths"
     w = int(s.plateau_window)
     every = max(1, w // 2)
-    # every tap of the first window (the steep start), then every half window and the cap
-    dump_taps = [i for i in range(1, taps + 1) if i <= w or i % every == 0 or i == taps]
+    # every tap of the first window (the steep start), then every half window, every tap the rule
+    # is tested on (the deck may stop there) and the cap
+    dump_taps = [i for i in range(1, taps + 1) if i <= w or i % every == 0 or i % w == 0 or i == taps]
     # the rule compares the mean height of window k with window k-1, from the third window on
     check_taps = [k * w for k in range(MIN_WINDOWS, taps // w + 1)]
     v = math.sqrt(2 * GRAVITY * stroke)

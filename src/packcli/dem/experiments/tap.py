@@ -98,9 +98,9 @@ def read_tap(folder: Path, meta: dict) -> dict:
     return out
 
 
-def check_taps_list(protocol: dict, key: str, taps: int, file: str):
+def check_taps_list(protocol: dict, key: str, taps: int, file: str, *, empty: bool):
     xs = protocol.get(key)
-    if not isinstance(xs, list) or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= taps
+    if not isinstance(xs, list) or (not xs and not empty) or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= taps
                                            for x in xs) or xs != sorted(set(xs)):
         raise InputError(f"must be a rising list of tap numbers within 1..{taps}", file=file, field=f"protocol.{key}")
 
@@ -126,8 +126,8 @@ class Tap(Fill):
         meta_number(p, "plateau_window", 2, 1000, True, file=file, field="protocol")
         meta_number(p, "plateau_change", 0, 1, False, file=file, field="protocol")
         meta_number(p, "tap_settle_cap_s", 1e-6, 1e3, False, file=file, field="protocol")
-        check_taps_list(p, "dump_taps", taps, file)
-        check_taps_list(p, "check_taps", taps, file)
+        check_taps_list(p, "dump_taps", taps, file, empty=False)
+        check_taps_list(p, "check_taps", taps, file, empty=True)
         if p["dump_taps"][-1] != taps or any(t % p["plateau_window"] or t // p["plateau_window"] < MIN_WINDOWS
                                              for t in p["check_taps"]) or not set(p["check_taps"]) <= set(p["dump_taps"]):
             raise InputError("the taps dumped and tested do not follow packcli's schedule", file=file, field="protocol")
