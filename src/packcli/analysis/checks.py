@@ -53,6 +53,22 @@ def check_population(ids, r, *, radii, expected: int, exact: bool, where: str):
         raise Unphysical(f"{where}: {n} particles, but {expected} were inserted")
 
 
+COMPOSITION_TOLERANCE = 0.02  # of the solid volume, beyond two particles of the class
+
+
+def check_composition(share, wanted, grain, *, names, where: str):
+    """The bed holds the mixture it was asked for: each size class's share of the solid volume
+    (one material density: the mass fractions) within COMPOSITION_TOLERANCE plus two of its own
+    particles (``grain``: one particle's share) of what was asked. LIGGGHTS' insert/pack can fall
+    short and place the coarse particles and none of a fine class (measured: a 1:7 bed of the
+    paper case in a cell four coarse diameters wide held 57 coarse spheres and no fine one)."""
+    for name, got, want, g in zip(names, share, wanted, grain):
+        if abs(got - want) > COMPOSITION_TOLERANCE + 2 * g:
+            raise Unphysical(f"{where}: the bed holds {100 * got:.1f} % {name} by volume where the mixture asks for "
+                             f"{100 * want:.1f} %: LIGGGHTS placed fewer particles than requested (a wider cell, "
+                             "dem.fill container_diameters, gives the insertion room)")
+
+
 def check_inside(x, y, z, r, *, kind: str, half_width: float, floor: float, top: float, where: str):
     """Every sphere inside its container: a cylinder of radius ``half_width`` about the z axis or
     a square cell of half side ``half_width`` (periodic: centres wrap into it), above ``floor``

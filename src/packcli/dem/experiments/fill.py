@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from ...analysis.checks import PF_RANGE, check_inside, check_population, check_value
+from ...analysis.checks import PF_RANGE, check_composition, check_inside, check_population, check_value
 from ...analysis.compaction import segregation
 from ...analysis.packing import Container, bulk_packing_fraction, core_packing_fraction, sphere_volumes
 from ...constants import GRAVITY
@@ -21,6 +21,7 @@ from .base import (
     insertion_too_small,
     particle_diameters,
     read_frames,
+    sphere_classes,
     rendered_radii,
     volume_weights,
 )
@@ -48,7 +49,12 @@ def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: floa
     v_solid = area * H * PF_GUESS
     r_ins = R - 0.6 * d_max
     ins_area = area if periodic else math.pi * r_ins * r_ins
-    h_ins = v_solid / (s.insert_volume_fraction * ins_area)
+    # insert/pack places a sphere only wholly inside the region (all_in), so the largest one's centre
+    # has the region less one diameter across and in height: the solid fraction is asked of that
+    # room (asked of the whole region, a 1:7 bed of the paper case four coarse diameters wide held
+    # 57 coarse spheres and no fine one: the coarse ones jammed the region first)
+    room = (2 * R - d_max) ** 2 if periodic else math.pi * (r_ins - 0.5 * d_max) ** 2
+    h_ins = v_solid / (s.insert_volume_fraction * room) + d_max
     z_ins = 0.5 * d_max
     lid = z_ins + h_ins + d_max
     insertion_too_small(ins_area * h_ins, case, s)
@@ -125,10 +131,28 @@ def check_bed(frame, meta, inserted: int, where: str):
     g = meta["geometry"]
     x, y, z, r = frame.spheres()
     check_population(frame.col("id"), r, radii=rendered_radii(meta), expected=inserted, exact=True, where=where)
+    check_mixture(r, meta, where)
     periodic = g.get("container") == "periodic"
     check_inside(x, y, z, r, kind="periodic" if periodic else "cylinder",
                  half_width=g["half_side_m"] if periodic else g["container_radius_m"], floor=0.0,
                  top=g["lid_z_m"], where=where)
+
+
+def check_mixture(r, meta, where: str):
+    """The bed's size classes in the proportions the mixture asks for."""
+    import numpy as np
+
+    w = volume_weights(meta, r)
+    vol = sphere_volumes(r) * (1.0 if w is None else w)
+    k = sphere_classes(meta, r)
+    total = vol.sum()
+    classes = meta["classes"]
+    share = [float(vol[k == i].sum() / total) for i in range(len(classes))]
+    grain = [math.pi / 6 * c["diameter_m"] ** 3 / total for c in classes]
+    asked = sum(c["mass_fraction"] for c in classes)
+    check_composition(share, [c["mass_fraction"] / asked for c in classes], grain, where=where,
+                      names=[f"{c['powder']} ({1e6 * c['diameter_m']:.3g} um)" for c in classes])
+    return np.array(share)
 
 
 def packing(frame, box: Container, where, meta):
