@@ -37,9 +37,11 @@ def test_the_plateau_lies_beyond_where_the_bed_is_for_a_slower_law():
 
 
 def test_a_curve_that_has_not_begun_to_level_says_so():
-    y = stretched_exponential(TAPS, 0.66, 1e5, 0.9, 0.58)  # tau far beyond the taps: a straight rise
-    fit = fit_compaction(TAPS, y + np.random.default_rng(1).normal(0, 0.001, len(TAPS)), 0.58)
-    assert not fit["ok"] or "has not begun to level off" in fit["note"]
+    # tau four times the taps: a rise of 2.6 points, nearly straight, whose end the points cannot see
+    y = stretched_exponential(TAPS, 0.70, 400.0, 1.0, 0.58)
+    for seed in range(3):
+        fit = fit_compaction(TAPS, y + np.random.default_rng(seed).normal(0, 0.001, len(TAPS)), 0.58)
+        assert not fit["ok"] or "has not begun to level off" in fit["note"]
 
 
 def test_too_few_points_cannot_fix_three_parameters():
@@ -86,3 +88,9 @@ def test_one_size_cannot_segregate_by_size():
     d = np.full(500, 0.4e-3)
     s = segregation(z, d, np.pi / 6 * d ** 3)
     assert s["index"] == 0.0 and s["coarse_all"] == 0.0
+
+
+def test_a_bed_still_loosening_says_so():
+    y = 0.65 - 0.0004 * TAPS  # a straight fall: no plateau in sight
+    fit = fit_compaction(TAPS, y + np.random.default_rng(4).normal(0, 0.002, len(TAPS)), 0.655)
+    assert not fit["ok"] or "still falling" in fit["note"]

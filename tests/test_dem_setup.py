@@ -142,11 +142,15 @@ def test_every_random_seed_of_a_deck_is_a_distinct_prime(dem_case):
 
 def test_a_heap_is_at_rest_at_ten_times_a_beds_gate(dem_case):
     # a heap sheds single particles over the plate's rim, each in flight above a bed's gate
-    bed = build_setup(dem_case, "1:1", "tap", resolution="quick")
-    heap = build_setup(dem_case, "1:1", "repose", resolution="quick")
+    # (the test case sets its heaps' gate itself: here without it)
+    plain = dataclasses.replace(dem_case.dem, repose={k: v for k, v in dem_case.dem.repose.items()
+                                                      if k != "settle_ke_ratio"})
+    bed = build_setup(dem_case, "1:1", "tap", resolution="quick", settings=plain)
+    heap = build_setup(dem_case, "1:1", "repose", resolution="quick", settings=plain)
     assert heap.settle_ke_ratio == pytest.approx(10 * bed.settle_ke_ratio)
+    assert build_setup(dem_case, "1:1", "repose", resolution="quick").settle_ke_ratio == 1e-5  # its own
     own = dataclasses.replace(dem_case.dem, repose={**dem_case.dem.repose, "settle_ke_ratio": 3e-6})
     assert build_setup(dem_case, "1:1", "repose", resolution="quick", settings=own).settle_ke_ratio == 3e-6
-    deck = render(heap, "3.8.0").files["in.deck"].decode()
+    deck = render(heap, "3.8.0").files["in.deck"].decode()  # the gate as rendered
     gate = heap.settle_ke_ratio * heap.mean_particle_mass * 9.81 * heap.mean_diameter
     assert f"variable ke_gate equal {gate:.10g}*atoms" in deck

@@ -108,7 +108,7 @@ def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(dem_runs):
 
 @pytest.mark.liggghts
 def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(dem_runs):
-    _, mix = dem_runs("tap", "1:1", **TAPPED)
+    _, mix = dem_runs("tap", "1:1", **{**TAPPED, "taps": 40})  # 40 taps: Hausner 1.09 there already
     assert mix.ok, mix.message
     m = mix.result
     # compacted: the plateau 5 % or more above the poured bed (two seeds of benchmarks/tap_strength.py:

@@ -82,8 +82,9 @@ def fit_compaction(taps, pf, pf_0: float) -> dict:
     elif p[0] >= hi - 1e-3 and hi == 1.0:
         out["note"] = "the asymptote ran to its bound: the curve has not begun to level off"
     elif se > max(span / 4, 0.005):
+        way = "has not begun to level off" if last >= pf_0 else "is still falling (the bed loosens as it is tapped)"
         out["note"] = (f"the asymptote's uncertainty ({100 * se:.2g} points) exceeds a quarter of the change seen: "
-                       "the curve has not begun to level off")
+                       f"the curve {way}")
     return out
 
 
