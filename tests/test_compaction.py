@@ -1,12 +1,12 @@
 """The compaction curve of a tap test (analysis/compaction.py): the law's plateau recovered from
-curves of known shape, the levelling rule, and segregation on beds of known layering."""
+curves of known shape, and segregation on beds of known layering."""
 
 import math
 
 import numpy as np
 import pytest
 
-from packcli.analysis.compaction import fit_compaction, levelled, segregation, stretched_exponential
+from packcli.analysis.compaction import fit_compaction, segregation, stretched_exponential
 
 # the taps a deck dumps with a window of 10: every tap of the first window, then every fifth
 TAPS = np.array(list(range(1, 11)) + list(range(15, 101, 5)))
@@ -47,14 +47,6 @@ def test_a_curve_that_has_not_begun_to_level_says_so():
 def test_too_few_points_cannot_fix_three_parameters():
     fit = fit_compaction([1, 2, 3], [0.60, 0.61, 0.615], 0.59)
     assert not fit["ok"] and "too few" in fit["note"] and math.isnan(fit["asymptote"])
-
-
-def test_levelled_is_the_deck_rule_on_window_means():
-    flat = 0.62 + np.zeros(21)
-    assert levelled(flat, 10, 2e-4)
-    rising = 0.60 + 0.001 * np.arange(21)  # 1 point per 10 taps: 1.6e-3 relative per tap
-    assert not levelled(rising, 10, 2e-4) and levelled(rising, 10, 2e-3)
-    assert not levelled(flat[:10], 10, 2e-4)  # not a window yet
 
 
 def _bed(n_fine, n_coarse, rng, layered=None):

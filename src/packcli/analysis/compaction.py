@@ -1,5 +1,5 @@
-"""A tap test's compaction curve: where it levels off, the plateau from a standard law, and how
-far tapping has un-mixed the bed.
+"""A tap test's compaction curve: the plateau from a standard law, and how far tapping has
+un-mixed the bed.
 
 * The law: the stretched exponential rho(N) = rho_inf - (rho_inf - rho_0) exp(-(N/tau)^beta)
   (Philippe & Bideau, Europhys. Lett. 60, 677 (2002): vertical tapping of a packing relaxes to a
@@ -8,8 +8,8 @@ far tapping has un-mixed the bed.
   fit's covariance scaled by its residuals. The law is monotone, so rho_inf is kept beyond the
   mean of the last three points in the direction the bed went; a curve that falls (a bed that
   dilates or un-mixes) fits with rho_inf below rho_0.
-* Levelled: the relative change of the packing over the last ``window`` taps is below
-  ``window x change_per_tap`` (the rule the deck stops on, applied here to the analysed curve).
+* Where to stop tapping is the deck's rule (templates/tap_settling.lmp.j2: the bed's mean height
+  over windows of taps); this module reads the curve the deck dumped.
 * Segregation: the volume fraction of coarse particles (diameter above the geometric middle of
   the bed's size range) in the top third of the bed's solid volume minus that in the bottom
   third (positive: coarse on top, the Brazil-nut direction). Identical spheres give 0.
@@ -86,15 +86,6 @@ def fit_compaction(taps, pf, pf_0: float) -> dict:
         out["note"] = (f"the asymptote's uncertainty ({100 * se:.2g} points) exceeds a quarter of the change seen: "
                        f"the curve {way}")
     return out
-
-
-def levelled(pf, window: int, change_per_tap: float) -> bool:
-    """Whether the last ``window`` points changed by less than ``window x change_per_tap``
-    relative to the last (points one tap apart, or the windowed rule on the deck's own measure)."""
-    y = np.asarray(pf, float)
-    if len(y) <= window or not np.all(np.isfinite(y[-window - 1:])):
-        return False
-    return bool(abs(y[-1] - y[-1 - window]) <= window * change_per_tap * abs(y[-1]))
 
 
 def segregation(z, diameter, volume) -> dict:
