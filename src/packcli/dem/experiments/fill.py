@@ -138,12 +138,17 @@ def check_bed(frame, meta, inserted: int, where: str):
                  top=g["lid_z_m"], where=where)
 
 
+def solid_volumes(meta, r):
+    """Each sphere's share of the bed's solid volume (a clump's overlaps counted once)."""
+    w = volume_weights(meta, r)
+    return sphere_volumes(r) * (1.0 if w is None else w)
+
+
 def check_mixture(r, meta, where: str):
     """The bed's size classes in the proportions the mixture asks for."""
     import numpy as np
 
-    w = volume_weights(meta, r)
-    vol = sphere_volumes(r) * (1.0 if w is None else w)
+    vol = solid_volumes(meta, r)
     k = sphere_classes(meta, r)
     total = vol.sum()
     classes = meta["classes"]
@@ -184,8 +189,7 @@ def read_fill(folder: Path, meta: dict) -> dict:
 def bed_segregation(frame, meta) -> dict:
     """How far a bed has un-mixed by size (packcli.analysis.compaction.segregation)."""
     _, _, z, r = frame.spheres()
-    w = volume_weights(meta, r)
-    return segregation(z, particle_diameters(meta, r), sphere_volumes(r) * (1.0 if w is None else w))
+    return segregation(z, particle_diameters(meta, r), solid_volumes(meta, r))
 
 
 class Fill(Experiment):
