@@ -20,17 +20,26 @@ def _tap(case, scale=None, **settings):
     return build_setup(case, "1:1", "tap", resolution="quick", settings=s)
 
 
-def test_the_stroke_keeps_its_ratio_to_the_particles_at_any_size_scale(dem_case):
+def test_the_stroke_keeps_its_ratio_to_the_finest_particles_at_any_size_scale(dem_case):
     # Froude similarity: the impact v^2 / (g d) = 2 h / d is what the particles feel; simulating them
-    # 10x or 20x larger must not make the tap gentler
+    # 10x or 20x larger must not make the tap gentler. The default counts the stroke in the finest
+    # powder's D50: the test case's 1:1 is 0.4 mm and 0.75 mm spheres at size_scale 10 (case.toml)
     a, b = _tap(dem_case, 10.0), _tap(dem_case, 20.0)
-    for s in (a, b):
-        unit = s.geometry["apparatus_length_m"]
-        assert s.protocol["tap_height_m"] == pytest.approx(0.4 * unit)  # the default: 0.4 apparatus lengths
-        assert s.protocol["tap_impact_velocity"] == pytest.approx(math.sqrt(2 * GRAVITY * 0.4 * unit))
-    froude = [s.protocol["tap_impact_velocity"] ** 2 / (GRAVITY * s.geometry["apparatus_length_m"]) for s in (a, b)]
-    assert froude[0] == pytest.approx(froude[1]) == pytest.approx(0.8)
+    for s, scale in ((a, 10.0), (b, 20.0)):
+        fine = 0.04e-3 * scale
+        assert s.protocol["tap_height_m"] == pytest.approx(0.5 * fine)  # the default: half the finest D50
+        assert s.protocol["stroke_fine_diameters"] == pytest.approx(0.5)
+        assert s.protocol["stroke_diameters"] == pytest.approx(0.5 * 0.04 / 0.075)  # in the coarse D50
+        assert s.protocol["tap_impact_velocity"] == pytest.approx(math.sqrt(2 * GRAVITY * 0.5 * fine))
+    froude = [s.protocol["tap_impact_velocity"] ** 2 / (GRAVITY * 0.04e-3 * k) for s, k in ((a, 10.0), (b, 20.0))]
+    assert froude[0] == pytest.approx(froude[1]) == pytest.approx(1.0)
     assert b.protocol["tap_height_m"] == pytest.approx(2 * a.protocol["tap_height_m"])
+
+
+def test_a_stroke_in_apparatus_lengths_counts_in_the_largest_d50(dem_case):
+    s = _tap(dem_case, 10.0, tap_stroke_diameters=0.4)
+    assert s.protocol["tap_height_m"] == pytest.approx(0.4 * 0.075e-3 * 10)
+    assert "0.4 apparatus lengths" in s.protocol["stroke_basis"]
 
 
 def test_a_real_stroke_is_simulated_size_scale_times_larger(dem_case):
@@ -80,8 +89,9 @@ def test_the_worst_case_counts_each_stage_at_its_own_cap(dem_case):
 
 # ---------------------------------------------------------------- with LIGGGHTS
 # the test case in the side-periodic cell, every mixture in the same apparatus (the coarse D50):
-# the default stroke and plateau rule, at most 60 taps
-TAPPED = dict(container="periodic", apparatus="case", taps=60)
+# the default stroke (half the fine D50: 0.27 coarse D50) and plateau rule, at most 100 taps (the
+# one-size bed levels off after 80-90 at this stroke, the 1:1 after 60)
+TAPPED = dict(container="periodic", apparatus="case", taps=100)
 
 
 @pytest.mark.liggghts
@@ -97,7 +107,7 @@ def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(dem_runs):
     assert all(b > a - 0.01 for a, b in zip(means, means[1:])), means
     # the plateau: reached before the cap or at it by the rule, and the law's plateau not below
     # where the bed ended (within the scatter of its last points)
-    assert r["plateau_reached"] and r["taps"] <= 60
+    assert r["plateau_reached"] and r["taps"] <= 100
     fit = r["compaction_fit"]
     assert r["tap_pf_basis"] == "plateau of the compaction law" and r["tap_pf"] == fit["asymptote"]
     assert r["tap_pf"] >= r["tap_pf_last"] - 2 * max(fit["rms"], 1e-3)
@@ -108,12 +118,12 @@ def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(dem_runs):
 
 @pytest.mark.liggghts
 def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(dem_runs):
-    _, mix = dem_runs("tap", "1:1", **{**TAPPED, "taps": 40})  # 40 taps: Hausner 1.09 there already
+    _, mix = dem_runs("tap", "1:1", **{**TAPPED, "taps": 40})  # 40 taps: Hausner 1.08 there already
     assert mix.ok, mix.message
     m = mix.result
-    # compacted: the plateau 5 % or more above the poured bed (two seeds of benchmarks/tap_strength.py:
-    # Hausner 1.10-1.12, a plateau of 0.64, above the one-size beds' 0.62; strokes of 4 and 40
-    # diameters leave it at 1.02-1.03)
+    # compacted: the plateau 5 % or more above the poured bed (two seeds of benchmarks/tap_strength.py
+    # at 0.13-0.4 coarse diameters: Hausner 1.10-1.12, a plateau of 0.64, above the one-size beds'
+    # 0.62; strokes of 4 and 40 diameters leave it at 1.02-1.03)
     assert m["hausner_ratio"] > 1.05 and m["tap_pf"] > m["tap_pf_last"] - 0.005
     # not un-mixed: the top third holds at most 0.3 more coarse volume fraction than the bottom third
     # (0.18 in the benchmark; strokes of 1.3, 4 and 40 diameters take the same bed to 0.5-0.8)

@@ -12,15 +12,18 @@ Defaults and where they come from:
   (ASTM B527 / ISO 3953: 3 mm strokes, thousands of taps). The DEM taps until its compaction curve
   levels off (``plateau_change`` relative change per tap, judged on the means of windows of
   ``plateau_window`` taps) or ``taps`` (the cap) and reports the plateau of the fitted curve. The
-  stroke is a length of the apparatus like every other: ``stroke_diameters`` in the case's
-  apparatus length (its largest D50), simulated at the same ratio to the particles whatever
-  ``size_scale`` is (Froude similarity: v^2 / (g d) = 2 h / d is kept); ``tap_height_mm`` gives it
-  as a real stroke instead (x size_scale in the deck). The default is 0.4 apparatus lengths, not
-  the lab's 3 mm (= 40 L diameters): measured on the test case (0.4 / 0.75 mm spheres, 60 taps,
-  docs/dem.md "The tap"), strokes of 4 and 40 diameters fluidise the few-diameter-deep, reduced-
-  modulus DEM bed at every tap, its plateau stays near the poured packing and a 1:1 mixture un-mixes
-  (coarse fraction top - bottom third 0.7-0.8); 0.4 diameters compacts the one-size bed by 6 points
-  and the mixture by 6 too, to a denser plateau than either powder alone, un-mixing it by 0.18.
+  stroke is a length of the apparatus like every other, simulated at the same ratio to the
+  particles whatever ``size_scale`` is (Froude similarity: v^2 / (g d) = 2 h / d is kept):
+  ``stroke_fine_diameters`` in the case's finest D50 (the default, 0.5), ``stroke_diameters`` in
+  its apparatus length (its largest D50), or ``tap_height_mm`` as a real stroke (x size_scale in
+  the deck). Not the lab's 3 mm (= 40 L diameters, 160 S diameters): measured on the test case
+  (0.4 / 0.75 mm spheres, 60 taps, docs/results/tap-strength.csv) strokes of 4 and 40 apparatus
+  lengths fluidise the few-diameter-deep, reduced-modulus DEM bed at every tap, its plateau stays
+  near the poured packing and a 1:1 mixture un-mixes (coarse fraction top - bottom third 0.7-0.8);
+  0.13-0.4 compact it to a denser plateau than either powder alone. It is counted in the *finest*
+  diameter because the fines are what a stroke shakes loose: in the paper case (size ratio 3.9)
+  0.4 L diameters (1.6 S) un-mixed 5:3 ... 2:6 (0.43-0.54) while 0.13 L (0.5 S) compacted 5:3 to
+  66.0 % at segregation 0.19 (docs/results/paper-stroke.csv).
 * size_scale = 10: particles and geometry are simulated 10x larger than the real powder. Two
   reasons, both measured here: LIGGGHTS 3.8 refuses an insertion region smaller than 1e-10 m3
   (an absolute floor in Region::volume_mc, "Unable to calculate region volume"), which a bed of
@@ -126,7 +129,8 @@ class DemSettings:
     hertz_fraction: float = 0.1  # dt must stay below this fraction of the Hertz time
     settle_ke_ratio: float = 1e-5  # translational KE / (bed mass x g x mass-weighted mean diameter)
     max_settle_time_s: float = 0.5  # cap on simulated time for one settling stage
-    tap_stroke_diameters: float = 0.4  # the tap's stroke in apparatus lengths (see above)
+    tap_stroke_fine_diameters: float = 0.5  # the tap's stroke in the finest D50 (see above)
+    tap_stroke_diameters: float | None = None  # or in apparatus lengths (the largest D50)
     tap_height_mm: float | None = None  # or as a real stroke (mm, x size_scale in the deck)
     taps: int | None = None  # the most taps a run makes; None = the resolution's
     plateau_window: int = 10  # taps per window of the plateau rule
@@ -209,15 +213,18 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
             raise InputError("needs 0 < low < high < 1", file=f, field="dem.psd_quantiles")
         upd["psd_quantiles"] = (lo, hi)
     tap = v.get_table(tab, "tap", file=f, field="dem", default={})
-    v.check_keys(tap, {"tap_height_mm", "stroke_diameters", "taps", "plateau_window", "plateau_change"}, file=f,
-                 field="dem.tap")
-    if "tap_height_mm" in tap and "stroke_diameters" in tap:
-        raise InputError("give the stroke once: tap_height_mm (a real stroke) or stroke_diameters (in apparatus "
-                         "lengths)", file=f, field="dem.tap")
+    v.check_keys(tap, {"tap_height_mm", "stroke_diameters", "stroke_fine_diameters", "taps", "plateau_window",
+                       "plateau_change"}, file=f, field="dem.tap")
+    if sum(k in tap for k in ("tap_height_mm", "stroke_diameters", "stroke_fine_diameters")) > 1:
+        raise InputError("give the stroke once: stroke_fine_diameters (in the finest D50), stroke_diameters (in "
+                         "apparatus lengths) or tap_height_mm (a real stroke)", file=f, field="dem.tap")
     if "tap_height_mm" in tap:
         upd["tap_height_mm"] = v.get_number(tap, "tap_height_mm", file=f, field="dem.tap", lo=0.001, hi=100.0)
     if "stroke_diameters" in tap:
         upd["tap_stroke_diameters"] = v.get_number(tap, "stroke_diameters", file=f, field="dem.tap", lo=0.01, hi=500.0)
+    if "stroke_fine_diameters" in tap:
+        upd["tap_stroke_fine_diameters"] = v.get_number(tap, "stroke_fine_diameters", file=f, field="dem.tap", lo=0.01,
+                                                        hi=500.0)
     if "taps" in tap:
         upd["taps"] = v.get_int(tap, "taps", file=f, field="dem.tap", lo=1, hi=MAX_TAPS)
     if "plateau_window" in tap:

@@ -130,9 +130,19 @@ def apparatus_length(case, settings: DemSettings | None = None, mixture: str | N
     8:0 bed and the 7:1 bed sit in one container, the S heap and the L heap on one plate, as in the
     laboratory, and a cell "6 wide" is one cell at every resolution (benchmarks/convergence.py).
     With ``[dem] apparatus = "mixture"``: the largest D50 of ``mixture`` alone."""
+    return max(powder_lengths(case, settings, mixture))
+
+
+def finest_length(case, settings: DemSettings | None = None, mixture: str | None = None) -> float:
+    """The smallest D50 (m, simulated) among the powders ``apparatus_length`` is taken over: the
+    length the tap's stroke counts in by default (the fines are what a stroke shakes loose)."""
+    return min(powder_lengths(case, settings, mixture))
+
+
+def powder_lengths(case, settings: DemSettings | None, mixture: str | None) -> list[float]:
     s = replace(settings or case.dem, classes_per_powder=1)
     labels = [mixture] if s.apparatus == "mixture" and mixture is not None else list(case.mixtures)
-    return max(c.diameter_m for label in labels for c in particle_classes(case, label, s, 1))
+    return [c.diameter_m for label in labels for c in particle_classes(case, label, s, 1)]
 
 
 @dataclass
@@ -288,7 +298,8 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     wall_type = len({c.powder for c in classes}) + 1  # after the powder types
     plate_type = wall_type + 1 if plate is not None else 0
     n_types = max(wall_type, plate_type)
-    layout = exp.layout(case, s, d_max, density, apparatus_length(case, settings, mixture))
+    layout = exp.layout(case, s, d_max, density, apparatus_length(case, settings, mixture),
+                        finest_length(case, settings, mixture))
     geometry, protocol, v_max, fall_time = layout.geometry, layout.protocol, layout.v_max, layout.fall_time
     geometry["boundary"] = exp.boundary(geometry)
     geometry["apparatus"] = s.apparatus

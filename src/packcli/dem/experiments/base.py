@@ -40,8 +40,9 @@ class Experiment:
     lost_atoms: str = "error"  # thermo_modify lost: a particle leaving the box ends the run, or is removed
     geometry_keys: tuple = field(default_factory=tuple)  # (key, low, high) meta.json must hold
 
-    def layout(self, case, settings, d_max: float, density: float, apparatus: float) -> Layout:
+    def layout(self, case, settings, d_max: float, density: float, apparatus: float, finest: float) -> Layout:
         """``apparatus``: the length (m) the experiment's sizes are counted in, one per case;
+        ``finest``: the case's finest D50 (m, simulated; the tap's stroke counts in it);
         ``d_max``: this run's largest particle, for clearances."""
         raise NotImplementedError
 

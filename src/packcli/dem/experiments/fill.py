@@ -40,7 +40,7 @@ BED_GEOMETRY = (("container_radius_m", 1e-9, 100), ("half_side_m", 1e-9, 100), (
                 ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3))
 
 
-def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: float) -> Layout:
+def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: float, finest: float) -> Layout:
     R = 0.5 * s.container_diameters * apparatus
     H = s.bed_height_diameters * apparatus
     periodic = s.container == "periodic"
@@ -64,7 +64,7 @@ def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: floa
                     box_z_lo_m=-2.0 * d_max, box_z_hi_m=lid + d_max, lid_z_m=lid, solid_volume_m3=v_solid,
                     solid_mass_kg=v_solid * density)
     v_pour = math.sqrt(2 * GRAVITY * (z_ins + h_ins))
-    protocol = tap_protocol(s, taps, apparatus, d_max) if taps else dict(taps=0)
+    protocol = tap_protocol(s, taps, apparatus, finest, d_max) if taps else dict(taps=0)
     return Layout(geometry, protocol, max(v_pour, protocol.get("tap_impact_velocity", 0.0)), v_solid,
                   math.sqrt(2 * (z_ins + h_ins) / GRAVITY))
 
@@ -72,14 +72,17 @@ def bed_layout(case, s, d_max: float, density: float, taps: int, apparatus: floa
 MIN_WINDOWS = 3  # a plateau is judged from the third window of taps on (the fit needs the start)
 
 
-def tap_protocol(s, taps: int, apparatus: float, d_max: float) -> dict:
+def tap_protocol(s, taps: int, apparatus: float, finest: float, d_max: float) -> dict:
     """The taps of a run as plain data: the stroke in the simulated frame (a length of the
-    apparatus, so it keeps its ratio to the particles at any size_scale), the impact speed, the
-    plateau rule, and the taps after which the deck dumps the bed and tests the rule."""
+    apparatus or of its finest powder, so it keeps its ratio to the particles at any size_scale),
+    the impact speed, the plateau rule, and the taps after which the deck dumps the bed and tests
+    the rule."""
     if s.tap_height_mm is not None:
         stroke, basis = s.tap_height_mm * 1e-3 * s.size_scale, f"{s.tap_height_mm:g} mm real x size_scale"
-    else:
+    elif s.tap_stroke_diameters is not None:
         stroke, basis = s.tap_stroke_diameters * apparatus, f"{s.tap_stroke_diameters:g} apparatus lengths"
+    else:
+        stroke, basis = s.tap_stroke_fine_diameters * finest, f"{s.tap_stroke_fine_diameters:g} finest D50"
     w = int(s.plateau_window)
     every = max(1, w // 2)
     # every tap of the first window (the steep start), then every half window, every tap the rule
@@ -92,6 +95,7 @@ def tap_protocol(s, taps: int, apparatus: float, d_max: float) -> dict:
     # chunks (measured: taps of up to 4 apparatus lengths settle in 8-38 chunks on the test case)
     settle_cap = 2 * v / GRAVITY + 25 * math.sqrt(d_max / GRAVITY)
     return dict(taps=taps, tap_height_m=stroke, stroke_basis=basis, stroke_diameters=stroke / apparatus,
+                stroke_fine_diameters=stroke / finest,
                 tap_impact_velocity=v, tap_settle_cap_s=settle_cap, plateau_window=w,
                 plateau_change=float(s.plateau_change), dump_taps=dump_taps, check_taps=check_taps)
 
@@ -193,8 +197,8 @@ def bed_segregation(frame, meta) -> dict:
 
 
 class Fill(Experiment):
-    def layout(self, case, settings, d_max, density, apparatus):
-        return bed_layout(case, settings, d_max, density, taps=0, apparatus=apparatus)
+    def layout(self, case, settings, d_max, density, apparatus, finest):
+        return bed_layout(case, settings, d_max, density, taps=0, apparatus=apparatus, finest=finest)
 
     def boundary(self, geometry):
         return "p p f" if geometry.get("container") == "periodic" else "f f f"

@@ -178,7 +178,7 @@ def read_repose(folder: Path, meta: dict) -> dict:
 
 
 class Repose(Experiment):
-    def layout(self, case, settings, d_max, density, apparatus):
+    def layout(self, case, settings, d_max, density, apparatus, finest):
         return funnel_layout(case, settings, d_max, density, apparatus)
 
     def meshes(self, setup):

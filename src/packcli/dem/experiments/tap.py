@@ -106,8 +106,8 @@ def check_taps_list(protocol: dict, key: str, taps: int, file: str, *, empty: bo
 
 
 class Tap(Fill):
-    def layout(self, case, settings, d_max, density, apparatus):
-        return bed_layout(case, settings, d_max, density, taps=int(settings.taps), apparatus=apparatus)
+    def layout(self, case, settings, d_max, density, apparatus, finest):
+        return bed_layout(case, settings, d_max, density, taps=int(settings.taps), apparatus=apparatus, finest=finest)
 
     def stages(self, protocol):
         return ["fill"] + [f"tap{i}" for i in range(1, int(protocol["taps"]) + 1)]
