@@ -47,8 +47,10 @@ from .setup import build_setup
 # +60 %). In fall times rather than chunks because a chunk is sqrt(d_max / g) long: a bed of fine
 # particles in a case's one apparatus takes more chunks to settle (measured on the paper case's
 # S bed: 1.7x the chunks of its L-rich beds).
-# a tap at the default stroke (0.4 apparatus lengths) settles in 1.3-1.4 fall times on the test
-# case's beds (benchmarks/tap_strength.py; the 3 mm taps before took 2.1, 4-diameter strokes 3.0)
+# a tap of 0.4 apparatus lengths settles in 1.3-1.4 fall times on the test case's beds
+# (benchmarks/tap_strength.py; the 3 mm taps before took 2.1, 4-diameter strokes 3.0); the default
+# stroke, half the finest D50, settles a tap in a third fewer chunks (paper case: medians 6-15 per
+# tap against 9-19 at 0.4): the prior is kept, on the safe side; a case's own runs replace it
 PRIOR_FALLS = {("fill", "fill"): 2.3, ("tap", "fill"): 2.1, ("tap", "tap"): 1.4, ("repose", "heap"): 5.5}
 PRIOR_FALLBACK = 3.0
 HISTORY_MIN = 3  # runs of a stage before the case's own history replaces the prior

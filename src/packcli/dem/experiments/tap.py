@@ -32,9 +32,10 @@ from .fill import (
     read_fill,
 )
 
-# what the cost forecast expects before a case has runs of its own: the beds of the test case
-# levelled after 30-60 taps at the default stroke (docs/dem.md, "The tap")
-EXPECTED_TAPS = 40
+# what the cost forecast expects before a case has runs of its own: at the default stroke (half
+# the finest D50) the paper case's beds levelled after 40-60 taps (7:1, 8:0 and 0:8 ran to the
+# quick cap of 60), the test case's 1:1 after 60 and its one-size coarse bed after 90
+EXPECTED_TAPS = 50
 
 
 def levelling(curve: np.ndarray) -> float:
