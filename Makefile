@@ -40,19 +40,22 @@ dem: install
 
 # The validation loop on the paper case (#13; every run is cached, so a rerun only prints): the
 # baseline DEM (taps to the plateau, both heaps) beside random close packing and the paper's own
-# models; which effect is missing (the pure powders' tap PFs and both angles, every candidate);
-# EFFECT calibrated on the two angles of repose only, as the paper did; Table 2 before and after;
-# the points as docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep first.
-LOOP_MODELS = --model dem:resolution=$(RESOLUTION) --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) \
-  --model rcp --model table:edem --model table:desmond
+# models; which effect is missing on the pure powders' tap PFs (every candidate); the geometric
+# effect it names (GEOMETRY: a model file, CASE/models/baseline_psd_width.toml, swept on the taps
+# only: it moves no heap); the contact EFFECT calibrated on the two angles of repose only, as the
+# paper did (calibrate sweeps its Table 2 validation itself); every model's points as
+# docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep first.
+GEOMETRY ?= psd_width
+LOOP_MODELS = --model dem:resolution=$(RESOLUTION) --model dem:resolution=$(RESOLUTION),model=baseline_$(GEOMETRY) \
+  --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) --model rcp --model table:edem --model table:desmond
 loop: install
 	packcli sweep $(CASE) $(DEM_OPTS)
 	packcli compare $(CASE) --model dem:resolution=$(RESOLUTION) --model rcp --model table:edem --model table:desmond \
 	  -o $(OUT)/loop-baseline
 	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap.csv --candidates $(DIAGNOSE_CANDIDATES) \
 	  $(DEM_OPTS) -o $(OUT)/diagnose-baseline
+	packcli sweep $(CASE) --model baseline_$(GEOMETRY) --experiments tap $(DEM_OPTS)
 	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
-	packcli sweep $(CASE) --model baseline_$(EFFECT) $(DEM_OPTS)
 	packcli compare $(CASE) $(LOOP_MODELS) -o $(OUT)/loop
 	cp $(OUT)/loop/points.csv docs/results/paper-loop.csv
 	packcli history $(CASE)
