@@ -144,6 +144,12 @@ def test_missing_model_option_is_a_usage_error(runner):
     (["analyse", "{tmp}"], "not a rendered run folder", 2),
     (["sweep", str(DATA / "dem_case"), "--experiments", "pour"], "--experiments: unknown experiment 'pour'", 2),
     (["sweep", str(DATA / "dem_case"), "--mixtures", "2:1"], "--mixtures: '2:1' is not a mixture", 2),
+    (["calibrate", str(DATA / "dem_case"), "--add", "cohesion", "--on", "repose_deg", "--bounds", "5e4,1e4"],
+     "'--bounds': '5e4,1e4' is not LO,HI with LO < HI", 2),
+    (["calibrate", str(DATA / "dem_case"), "--add", "cohesion", "--on", "repose_deg", "--bounds", "1e4,nan"],
+     "is not LO,HI", 2),
+    (["calibrate", str(DATA / "dem_case"), "--add", "cohesion", "--on", "repose_deg", "--bounds", "1e4,1e9"],
+     "--bounds: bounds must be positive and lie in the physical range 0..1e+06", 2),
 ])
 def test_dem_command_errors(runner, tmp_path, args, expect, code):
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]

@@ -66,6 +66,24 @@ class Seconds(click.ParamType):
         return x
 
 
+class Bounds(click.ParamType):
+    """LO,HI: two finite numbers, LO < HI (the effect's physical range is checked by the library)."""
+
+    name = "lo,hi"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        items = str(value).split(",")
+        try:
+            lo, hi = (float(s) for s in items) if len(items) == 2 else (None, None)
+        except ValueError:
+            lo = hi = None
+        if lo is None or not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi:
+            self.fail(f"{value!r} is not LO,HI with LO < HI (two numbers)", param, ctx)
+        return (lo, hi)
+
+
 class CommaList(click.ParamType):
     """Comma-separated names: no empty item, none twice (8:0,8:0 is not two replicates)."""
 
@@ -362,11 +380,13 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, jobs, mea
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--replicates", type=click.IntRange(1, 100), default=None)
 @click.option("--max-evals", type=click.IntRange(3, 50), default=8, show_default=True, help="DEM sweeps for the fit.")
+@click.option("--bounds", type=Bounds(), default=None,
+              help="LO,HI: search the parameter between these (default: probe/30 to 10 x probe, in range).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
 @interruptible
 @handle_errors
-def calibrate_cmd(case, model_name, effect, on, resolution, replicates, max_evals, jobs, measurement_files):
+def calibrate_cmd(case, model_name, effect, on, resolution, replicates, max_evals, bounds, jobs, measurement_files):
     """Fit an added effect on chosen observables over real DEM runs, write the new model file,
     and report calibration and validation errors apart."""
     from .loop.calibrate import format_calibration
@@ -374,7 +394,7 @@ def calibrate_cmd(case, model_name, effect, on, resolution, replicates, max_eval
 
     _, c = run_calibrate(case, model_name, effect, on,
                          resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
-                         measurement_files=list(measurement_files) or None)
+                         bounds=bounds, measurement_files=list(measurement_files) or None)
     click.echo(format_calibration(c), nl=False)
 
 

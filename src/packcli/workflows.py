@@ -282,12 +282,13 @@ def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=
 
 
 def run_calibrate(case_path, model, effect, on, *, resolution="quick", jobs=1, max_evals=8, replicates=None,
-                  measurement_files=None):
+                  bounds=None, measurement_files=None):
     from . import ledger as _ledger
     from .loop.calibrate import calibrate
 
     case = load_case(case_path, measurement_files)
-    c = calibrate(case, model, effect, on, resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates)
+    c = calibrate(case, model, effect, on, resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
+                  bounds=bounds)
     # the ledger keeps calibration and validation errors apart
     from .compare import compare
     from .models.dem import DemResults
