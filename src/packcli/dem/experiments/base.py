@@ -42,7 +42,8 @@ class Experiment:
 
     def layout(self, case, settings, d_max: float, density: float, apparatus: float, finest: float) -> Layout:
         """``apparatus``: the length (m) the experiment's sizes are counted in, one per case;
-        ``finest``: the case's finest D50 (m, simulated; the tap's stroke counts in it);
+        ``finest``: the finest D50 among the powders ``apparatus`` is taken over (m, simulated; the
+        tap's stroke counts in it);
         ``d_max``: this run's largest particle, for clearances."""
         raise NotImplementedError
 
