@@ -16,6 +16,8 @@ PSD_WIDTH = PsdWidth(
     description="powders resolved into size classes between D10 and D90 instead of one diameter",
     moves=("bulk_pf", "tap_pf"),
     # up to 12: the paper case's diagnosis asked for 7.3 (README); what a class count costs in RCP
-    # and particles is in benchmarks/class_sets.py
+    # and particles is in benchmarks/class_sets.py. Within a D10-D90 cut the response saturates
+    # (the paper's S powder: RCP 64.4 % at 1 class, 68.2 % at 3, 69.1 % at 7, 69.2 % at 12; the
+    # whole PSD 73.3 %): the rest is in the tails, which [dem] psd_quantiles sets
     parameters=(Parameter("classes_per_powder", "1", 1, 12, 3, "size classes per powder", integer=True, off=1),),
 )
