@@ -8,12 +8,13 @@ from __future__ import annotations
 from .adhesion_eepa import ADHESION_EEPA
 from .base import Effect, Pair, Parameter
 from .cohesion import COHESION
+from .psd_tails import PSD_TAILS
 from .psd_width import PSD_WIDTH
 from .rolling_resistance import ROLLING_RESISTANCE
 from .shape import SHAPE
 from .wall import WALL_ADHESION, WALL_FRICTION
 
 EFFECTS: dict[str, Effect] = {e.name: e for e in (COHESION, ADHESION_EEPA, ROLLING_RESISTANCE, WALL_FRICTION,
-                                                 WALL_ADHESION, PSD_WIDTH, SHAPE)}
+                                                 WALL_ADHESION, PSD_WIDTH, PSD_TAILS, SHAPE)}
 
 __all__ = ["EFFECTS", "Effect", "Pair", "Parameter"]
