@@ -110,3 +110,41 @@ def test_the_log_rule_reaches_the_fines_and_psd_width_reaches_twelve():
     assert vol.class_rcp["rcp_classes"] > build_setup(case, "8:0", "tap", resolution="quick").class_rcp["rcp_classes"]
     with pytest.raises(InputError, match="12"):
         EFFECTS["psd_width"].validate({"classes_per_powder": 13})
+
+
+def test_psd_tails_widens_the_cut_towards_the_whole_psd_and_changes_nothing_else():
+    """psd_tails draws psd_width's classes from [q, 1 - q]: the classes reach further into both
+    tails, their random close packing rises monotonically towards the whole PSD's as q falls, and
+    with one class per powder (no psd_width) the deck is the same deck."""
+    from conftest import PAPER_CASE
+
+    from packcli.case.loader import load_case
+    from packcli.dem.render import render
+    from packcli.dem.setup import build_setup
+    from packcli.effects import EFFECTS
+    from packcli.errors import InputError
+
+    case = load_case(PAPER_CASE)
+    tails, width = EFFECTS["psd_tails"], EFFECTS["psd_width"]
+    three = width.apply(case.dem, width.validate({"classes_per_powder": 3}))
+    setups = [build_setup(case, "8:0", "tap", resolution="quick",
+                          settings=tails.apply(three, tails.validate({"tail_mass": q}))) for q in (0.1, 0.05, 0.02)]
+    d10_d90 = build_setup(case, "8:0", "tap", resolution="quick", settings=three)
+    s_psd = case.powders["S"].psd
+    for q, s in zip((0.1, 0.05, 0.02), setups):
+        d = sorted(c.diameter_m / case.dem.size_scale * 1e6 for c in s.classes)
+        assert len(d) == 3 and s_psd.d_value(q) < d[0] and d[-1] < s_psd.d_value(1 - q)
+    assert [c.diameter_m for c in setups[0].classes] == [c.diameter_m for c in d10_d90.classes]  # off = D10-D90
+    rcp = [s.class_rcp["rcp_classes"] for s in setups]
+    assert rcp[0] < rcp[1] < rcp[2] < setups[0].class_rcp["rcp_psd"]
+    assert min(c.diameter_m for c in setups[2].classes) < min(c.diameter_m for c in setups[0].classes)
+    assert max(c.diameter_m for c in setups[2].classes) > max(c.diameter_m for c in setups[0].classes)
+
+    assert not tails.is_on({"tail_mass": 0.1}) and tails.is_on({"tail_mass": 0.05})
+    one = tails.apply(case.dem, tails.validate({"tail_mass": 0.02}))
+    deck = [render(build_setup(case, "5:3", "tap", resolution="quick", settings=s), "3.8.0").files["in.deck"]
+            for s in (case.dem, one)]
+    assert deck[0] == deck[1]
+    for bad, msg in ((0.2, "outside the physical range"), (0.0, "outside the physical range")):
+        with pytest.raises(InputError, match=msg):
+            tails.validate({"tail_mass": bad})

@@ -125,6 +125,7 @@ def test_model_names_are_lower_case(runner, small):
     ("[effects.psd_width]\nclasses_per_powder = 2.5\n", "effects.psd_width.classes_per_powder: must be a whole number"),
     ("[effects.cohesion]\ncohesion_energy_density = " + "9" * 400 + "\n", "must be finite (got 99999"),
     ("[contact]\nfriction = nan\n", "contact.friction: must be finite"),
+    ("[effects.psd_tails]\ntail_mass = 0.3\n", "effects.psd_tails.tail_mass: 0.3 1 is outside the physical range 0.001..0.1"),
 ])
 def test_bad_model_files(runner, small, text, expect):
     (small / "models").mkdir()
