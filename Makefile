@@ -8,6 +8,7 @@ JOBS ?= 2
 CANDIDATES ?= cohesion,adhesion_eepa,rolling_resistance,wall_friction,wall_adhesion
 DIAGNOSE_CANDIDATES ?= psd_width,shape,adhesion_eepa,cohesion,rolling_resistance
 EFFECT ?= adhesion_eepa
+AGAIN_CANDIDATES ?= psd_tails,adhesion_eepa
 DEM_OPTS = --resolution $(RESOLUTION) --replicates $(REPLICATES) --jobs $(JOBS)
 
 .PHONY: demo test install install-test liggghts analytic dem loop
@@ -42,7 +43,8 @@ dem: install
 # baseline DEM (taps to the plateau, both heaps) beside random close packing and the paper's own
 # models; which effect is missing on the pure powders' tap PFs (every candidate); the geometric
 # effect it names (GEOMETRY: a model file, CASE/models/baseline_psd_width.toml, swept on the taps
-# only: it moves no heap); the contact EFFECT calibrated on the two angles of repose only, as the
+# only: it moves no heap); which effect is still missing with it on (AGAIN_CANDIDATES: the PSD's
+# tails beyond the classes' D10-D90 cut, and the strongest contact candidate); the contact EFFECT calibrated on the two angles of repose only, as the
 # paper did (calibrate sweeps its Table 2 validation itself); every model's points as
 # docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep first.
 GEOMETRY ?= psd_width
@@ -55,6 +57,8 @@ loop: install
 	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap.csv --candidates $(DIAGNOSE_CANDIDATES) \
 	  $(DEM_OPTS) -o $(OUT)/diagnose-baseline
 	packcli sweep $(CASE) --model baseline_$(GEOMETRY) --experiments tap $(DEM_OPTS)
+	packcli diagnose $(CASE) --model baseline_$(GEOMETRY) --measurements $(CASE)/subsets/pure_powders_tap.csv \
+	  --candidates $(AGAIN_CANDIDATES) $(DEM_OPTS) -o $(OUT)/diagnose-$(GEOMETRY)
 	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
 	packcli compare $(CASE) $(LOOP_MODELS) -o $(OUT)/loop
 	cp $(OUT)/loop/points.csv docs/results/paper-loop.csv
