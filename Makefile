@@ -8,7 +8,7 @@ JOBS ?= 2
 CANDIDATES ?= cohesion,adhesion_eepa,rolling_resistance,wall_friction,wall_adhesion
 DIAGNOSE_CANDIDATES ?= psd_width,shape,adhesion_eepa,cohesion,rolling_resistance
 EFFECT ?= adhesion_eepa
-AGAIN_CANDIDATES ?= psd_tails,adhesion_eepa
+AGAIN_CANDIDATES ?= psd_tails
 DEM_OPTS = --resolution $(RESOLUTION) --replicates $(REPLICATES) --jobs $(JOBS)
 
 .PHONY: demo test install install-test liggghts analytic dem loop
@@ -44,7 +44,8 @@ dem: install
 # models; which effect is missing on the pure powders' tap PFs (every candidate); the geometric
 # effect it names (GEOMETRY: a model file, CASE/models/baseline_psd_width.toml, swept on the taps
 # only: it moves no heap); which effect is still missing with it on (AGAIN_CANDIDATES: the PSD's
-# tails beyond the classes' D10-D90 cut, and the strongest contact candidate); the contact EFFECT calibrated on the two angles of repose only, as the
+# tails beyond the classes' D10-D90 cut; the contact candidates loosened both pure beds in the first
+# diagnosis, and each probe of the 3-class S bed is 20-25 min); the contact EFFECT calibrated on the two angles of repose only, as the
 # paper did (calibrate sweeps its Table 2 validation itself); every model's points as
 # docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep first.
 GEOMETRY ?= psd_width
