@@ -123,3 +123,15 @@ def test_the_model_file_writer_writes_what_load_model_reads(case):
     m = load_model(case, "written")
     assert m.description == 'cohesive "fines"' and m.contact == {"friction": 0.4}
     assert m.effects == {"cohesion": {"cohesion_energy_density": 2.5e4}} and m.settings.contact.friction == 0.4
+
+
+def test_a_written_model_file_holds_its_values_to_the_last_bit(case):
+    """calibrate validates the model file it wrote and a later sweep renders it: both must be the
+    decks of the optimiser's value, so the file keeps every bit of it (not 6 digits)."""
+    from packcli.dem.models import load_model, write_model
+
+    value = 10 ** -3.117301234567  # an optimiser's value in log space
+    write_model(case, "bits", description="x", effects={"adhesion_eepa": {"surface_energy": value}},
+                contact={"friction": 1 / 3})
+    m = load_model(case, "bits")
+    assert m.effects["adhesion_eepa"]["surface_energy"] == value and m.contact["friction"] == 1 / 3

@@ -77,7 +77,9 @@ def load_model(case, name: str = "baseline") -> ModelFile:
 
 def model_text(description: str, effects: dict, contact: dict | None = None, comments=()) -> str:
     """A model file's TOML: the description, the [contact] overrides and one [effects.NAME]
-    table per effect (numbers to 6 significant digits). load_model reads back what this writes."""
+    table per effect. load_model reads back what this writes, to the last bit: numbers are written
+    as the shortest text that round-trips (repr), so a calibrated value renders the decks its
+    calibration ran, and a sweep of the file finds them cached."""
     import json
 
     lines = [f"# {c}" for c in comments]
@@ -85,10 +87,10 @@ def model_text(description: str, effects: dict, contact: dict | None = None, com
     lines += ["[model]", f"description = {json.dumps(description, ensure_ascii=True)}"]
     if contact:
         lines.append("[contact]")
-        lines += [f"{k} = {float(x):.6g}" for k, x in contact.items()]
+        lines += [f"{k} = {float(x)!r}" for k, x in contact.items()]
     for name, values in effects.items():
         lines.append(f"[effects.{name}]")
-        lines += [f"{k} = {float(x):.6g}" for k, x in values.items()]
+        lines += [f"{k} = {float(x)!r}" for k, x in values.items()]
     return "\n".join(lines) + "\n"
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import minimize_scalar
 
 from ..dem.experiments import MEASURED_BY
-from ..dem.models import write_model
+from ..dem.models import load_model, write_model
 from ..errors import CalculationFailed, InputError
 from ..observables import display
 from .predict import plan_of, predict
@@ -74,7 +74,6 @@ def chi2_of(cal, pred) -> tuple[float, int]:
 
 def _request(case, model_name, effect_name, on, bounds):
     """The checked calibration request: (effect, its parameter, base model, measurements, bounds)."""
-    from ..dem.models import load_model
     from ..effects import EFFECTS
 
     if effect_name not in EFFECTS:
@@ -144,7 +143,8 @@ def calibrate(case, model_name, effect_name, on, *, resolution="quick", jobs=1, 
                                  f"{p.name} = {best:.6g} +- {sigma:.2g} {p.unit} ({len(evals)} evaluations)"])
     # before and after on every measured point: calibration and validation sets apart
     before, _ = run(base.settings, base.name, plan_of(meas))
-    after, after_run = run(settings_at(best), new_name, plan_of(meas))
+    # the validation runs the model file as written (what a later sweep of it runs), not the optimiser's value
+    after, after_run = run(load_model(case, new_name).settings, new_name, plan_of(meas))
     for st in after_run.failed:
         messages.append(f"validation run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
     calm = {o: {"before": m, "after": _metrics(cal, after).get(o)} for o, m in _metrics(cal, before).items()}
