@@ -45,9 +45,10 @@ dem: install
 # effect it names (GEOMETRY: a model file, CASE/models/baseline_psd_width.toml, swept on the taps
 # only: it moves no heap); which effect is still missing with it on (AGAIN_CANDIDATES: the PSD's
 # tails beyond the classes' D10-D90 cut; the contact candidates loosened both pure beds in the first
-# diagnosis, and each probe of the 3-class S bed is 20-25 min); the contact EFFECT calibrated on the two angles of repose only, as the
-# paper did (calibrate sweeps its Table 2 validation itself); every model's points as
-# docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep first.
+# diagnosis, and each probe of the 3-class S bed is 20-25 min); the contact EFFECT calibrated on the
+# two angles of repose only, as the paper did (calibrate sweeps its Table 2 validation itself); every
+# model's points as docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep
+# first.
 GEOMETRY ?= psd_width
 LOOP_MODELS = --model dem:resolution=$(RESOLUTION) --model dem:resolution=$(RESOLUTION),model=baseline_$(GEOMETRY) \
   --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) --model rcp --model table:edem --model table:desmond
