@@ -100,3 +100,31 @@ def test_second_sweep_on_the_same_case_refuses(case):
     assert "another sweep is running" in err and len(err.strip().splitlines()) == 1
     p.wait(timeout=600)
     assert p.returncode == 0
+
+
+def test_a_deck_finished_under_another_model_is_taken_not_run_again(case):
+    """psd_tails on one class per powder renders the baseline's deck: its sweep adopts the
+    baseline's finished run (same id, same files) instead of running LIGGGHTS; a model whose deck
+    differs (another friction) runs its own."""
+    import pandas as pd
+
+    one = ["--experiments", "tap", "--mixtures", "1:0", "--resolution", "quick", "--replicates", "1", "--quiet"]
+    sweep = [sys.executable, "-m", "packcli.cli", "sweep", str(case), *one]
+    assert subprocess.run(sweep, capture_output=True, text=True).returncode == 0
+    (case / "models").mkdir()
+    (case / "models" / "tails.toml").write_text("[effects.psd_tails]\ntail_mass = 0.02\n")
+    (case / "models" / "rough.toml").write_text("[contact]\nfriction = 0.3\n")
+    for model in ("tails", "rough"):
+        res = subprocess.run(sweep + ["--model", model], capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+    dem = case / "results" / "dem"
+    base_run = next((dem / "baseline" / "quick" / "runs").glob("tap-1-0-*"))
+    tails_run = dem / "tails" / "quick" / "runs" / base_run.name
+    base_status = json.loads((base_run / "status.json").read_text())
+    assert json.loads((tails_run / "status.json").read_text())["wall_time_s"] == base_status["wall_time_s"]
+    assert (tails_run / "in.deck").read_bytes() == (base_run / "in.deck").read_bytes()
+    assert json.loads((tails_run / "meta.json").read_text())["model"] == "tails"  # its own record, not the source's
+    assert pd.read_csv(dem / "tails" / "quick" / "runs.csv").cached.tolist() == [True]
+    assert not list((dem / "tails" / "quick" / "runs").glob(".*"))  # nothing half-adopted left behind
+    rough = pd.read_csv(dem / "rough" / "quick" / "runs.csv")
+    assert rough.cached.tolist() == [False] and rough.run_id[0] != base_run.name

@@ -1,6 +1,7 @@
 """DEM models of a case: ``CASE/models/<name>.toml``, the base contact physics plus the effects
 switched on, with their parameter values. ``baseline`` without a file is the case's own ``[dem]``.
-Sweeps of different models live in different folders (results/dem/<model>/...) and never mix.
+Sweeps of different models live in different folders (results/dem/<model>/...) and never mix;
+a deck that another model already ran to the end is taken from there (dem/runner.adopt_finished).
 
     [model]
     description = "baseline + cohesion of the fines"

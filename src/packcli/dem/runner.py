@@ -277,6 +277,50 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     return st
 
 
+def _link_dumps(src, dst):
+    if str(src).endswith(".dump"):
+        try:
+            return os.link(src, dst)
+        except OSError:
+            pass
+    return shutil.copy2(src, dst)
+
+
+def adopt_finished(rendered, runs_dir: Path, sources) -> bool:
+    """Take a finished run of the same deck from another model's run folder instead of running it
+    again (diagnose's probes, a sweep of the model file and calibrate's evaluations often render
+    the same decks under other names). A run id is a digest of the run's input files (the deck,
+    its meshes), and those are compared byte for byte besides; a candidate folder holding anything
+    but regular files and folders is passed over. The dumps are hard-linked where the file system
+    allows (a finished run's dumps are never written again), every other file copied, and
+    meta.json is this model's; the copy lands under a hidden name and is renamed, so it appears
+    whole or not at all. True if a run was adopted."""
+    final = Path(runs_dir) / rendered.run_id
+    if final.exists() or final.is_symlink():
+        return False
+    for src in sources:
+        cand = Path(src) / rendered.run_id
+        if cand == final or cand.is_symlink() or not cand.is_dir():
+            continue
+        st = load_status(cand)
+        if st is None or st.status != "finished":
+            continue
+        inside = list(cand.rglob("*"))
+        if any(p.is_symlink() or not (p.is_file() or p.is_dir()) for p in inside):
+            continue
+        if any(not (cand / name).is_file() or (cand / name).read_bytes() != rendered.files[name]
+               for name in rendered.meta["inputs"]):
+            continue
+        staging = Path(runs_dir) / f".{rendered.run_id}.adopting"
+        shutil.rmtree(staging, ignore_errors=True)
+        Path(runs_dir).mkdir(parents=True, exist_ok=True)
+        shutil.copytree(cand, staging, copy_function=_link_dumps)
+        (staging / "meta.json").write_bytes(rendered.files["meta.json"])
+        os.replace(staging, final)
+        return True
+    return False
+
+
 def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: float = 3600.0,
             force: bool = False, read_results=None, on_progress=None, explode_limit: float | None = None,
             cancel=None) -> RunStatus:

@@ -32,7 +32,7 @@ from .cost import ProbeFailed, forecast, makespan, probe, work_history
 from .experiments import EXPERIMENTS, experiment, read_results
 from .profile import Profile
 from .render import render
-from .runner import RETRY, execute, load_status
+from .runner import RETRY, adopt_finished, execute, load_status
 from .setup import build_setup
 
 
@@ -269,9 +269,23 @@ def _run_dask(rendered, runs_dir, timeout_s, force, mpi, scheduler, jobs, status
             cluster.close()
 
 
+def other_models_runs(case, resolution: str, runs_dir) -> list[Path]:
+    """The run folders of the case's other models at this resolution (real folders inside the
+    case's results only: a symlinked model folder is not followed)."""
+    dem = (case.results_dir() / "dem").resolve()
+    own = Path(runs_dir).resolve()
+    return [d for d in sorted(dem.glob(f"*/{resolution}/runs"))
+            if d.resolve().parent.parent.parent == dem and d.resolve() != own]
+
+
 def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model, jobs, force,
                 timeout_s, on_event, executor="local", scheduler=None, prices=None):
     prices = prices or {}
+    if not force:  # the same deck finished under another model of this resolution is that run
+        others = other_models_runs(case, resolution, runs_dir)
+        for r in rendered:
+            if not is_done(runs_dir, r.run_id):
+                adopt_finished(r, runs_dir, others)
     todo = [r for r in rendered if force or not is_done(runs_dir, r.run_id)]
     forecast_wall = (makespan([prices[r.run_id].wall_s for r in todo], jobs)
                      if all(prices.get(r.run_id) and prices[r.run_id].wall_s is not None for r in todo) else None)
