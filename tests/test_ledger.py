@@ -74,3 +74,28 @@ def test_report_is_one_self_contained_page(runner, case):
     assert page.startswith("<!doctype html>") and page.count("data:image/png;base64,") >= 4
     assert "Residual map" in page and "Error ledger" in page and "cpm:classes=8" in page
     assert "src=\"http" not in page  # nothing fetched from elsewhere
+
+
+def test_commands_that_open_a_new_ledger_at_once_all_get_it(tmp_path):
+    """Switching a new ledger to WAL needs it alone and SQLite does not wait for that: before the
+    retry, 5 of 60 starts of 8 commands at once told one of them it was "not a packcli error
+    ledger (database is locked)"."""
+    from packcli import ledger
+
+    for rep in range(30):
+        path = tmp_path / f"r{rep}" / "ledger.sqlite"
+        barrier, errors = threading.Barrier(8), []
+
+        def open_it():
+            barrier.wait()
+            try:
+                ledger._connect(path).close()
+            except Exception as exc:  # pragma: no cover - reported below
+                errors.append(exc)
+
+        threads = [threading.Thread(target=open_it) for _ in range(8)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert errors == [], (rep, errors)

@@ -10,6 +10,7 @@ import datetime as _dt
 import hashlib
 import json
 import sqlite3
+import time
 from pathlib import Path
 
 from . import __version__
@@ -41,6 +42,26 @@ def ledger_path(case) -> Path:
     return case.results_dir() / "ledger.sqlite"
 
 
+BUSY_TIMEOUT_S = 30.0
+
+
+def _setup(con: sqlite3.Connection):
+    """WAL mode and the schema. Switching to WAL needs the database to itself and SQLite does not
+    wait for that (no busy handler): when several commands open a new ledger at once, the others
+    get "database is locked" at once (measured: 5 of 60 starts of 8 at once). So that one is
+    retried, up to the busy timeout; any other error is what it says."""
+    deadline = time.monotonic() + BUSY_TIMEOUT_S
+    while True:
+        try:
+            con.execute("PRAGMA journal_mode=WAL")
+            con.executescript(SCHEMA)
+            return
+        except sqlite3.OperationalError as exc:
+            if "locked" not in str(exc) or time.monotonic() > deadline:
+                raise
+            time.sleep(0.02)
+
+
 def _connect(path: Path) -> sqlite3.Connection:
     """The ledger, created if absent; anything that is not a packcli ledger (a directory, a
     garbled file, another database) is one InputError naming it."""
@@ -49,9 +70,8 @@ def _connect(path: Path) -> sqlite3.Connection:
         if path.is_dir():
             raise sqlite3.OperationalError("a directory")
         path.parent.mkdir(parents=True, exist_ok=True)
-        con = sqlite3.connect(path, timeout=30)
-        con.execute("PRAGMA journal_mode=WAL")
-        con.executescript(SCHEMA)
+        con = sqlite3.connect(path, timeout=BUSY_TIMEOUT_S)
+        _setup(con)
         have = {r[1] for r in con.execute("PRAGMA table_info(metrics)")}
         if not {"entry", "model", "observable", "subset", "rmse"} <= have:
             raise sqlite3.DatabaseError("its metrics table is not packcli's")
@@ -72,7 +92,7 @@ def check(case):
     try:
         if path.is_dir():
             raise sqlite3.OperationalError("a directory")
-        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=30)
+        con = sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro", uri=True, timeout=BUSY_TIMEOUT_S)
         try:
             tables = {r[0] for r in con.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
             have = {r[1] for r in con.execute("PRAGMA table_info(metrics)")}
