@@ -46,21 +46,12 @@ def test_concurrent_appends_are_all_kept(case):
 
     c = load_case(case)
     result = compare(c, [parse_model("lpm"), parse_model("cpm")])
-    errors = []
 
     def add():
-        try:
-            for _ in range(10):
-                ledger.append(c, result, command="test")
-        except Exception as exc:  # pragma: no cover - reported below
-            errors.append(exc)
+        for _ in range(10):
+            ledger.append(c, result, command="test")
 
-    threads = [threading.Thread(target=add) for _ in range(4)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
-    assert errors == []
+    assert at_once(add, 4) == []
     df = ledger.read(c)
     assert df.entry.nunique() == 40 and len(df) == 80  # 2 models x 1 observable per entry
 
@@ -84,18 +75,24 @@ def test_commands_that_open_a_new_ledger_at_once_all_get_it(tmp_path):
 
     for rep in range(30):
         path = tmp_path / f"r{rep}" / "ledger.sqlite"
-        barrier, errors = threading.Barrier(8), []
-
-        def open_it():
-            barrier.wait()
-            try:
-                ledger._connect(path).close()
-            except Exception as exc:  # pragma: no cover - reported below
-                errors.append(exc)
-
-        threads = [threading.Thread(target=open_it) for _ in range(8)]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
+        errors = at_once(lambda: ledger._connect(path).close(), 8)
         assert errors == [], (rep, errors)
+
+
+def at_once(work, n: int) -> list:
+    """Run ``work`` on n threads released together; the exceptions they raised."""
+    barrier, errors = threading.Barrier(n), []
+
+    def one():
+        barrier.wait()
+        try:
+            work()
+        except Exception as exc:  # pragma: no cover - reported by the caller
+            errors.append(exc)
+
+    threads = [threading.Thread(target=one) for _ in range(n)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    return errors
