@@ -20,8 +20,9 @@ import pandas as pd
 
 from tables import print_and_write
 
-OBSERVABLES = {"repose": ("repose_deg", "repose_sem"), "tap": ("tap_pf", "tap_pf_sem"),
-               "fill": ("bulk_pf", "bulk_pf_sem")}
+# each experiment's observable and the result key of its own within-run error (a heap's sector
+# scatter, the tap plateau fit's error; a poured bed's bulk PF records none)
+OBSERVABLES = {"repose": ("repose_deg", "repose_sem"), "tap": ("tap_pf", "tap_pf_se"), "fill": ("bulk_pf", None)}
 
 
 def main():
@@ -44,7 +45,7 @@ def main():
             value, sem = OBSERVABLES[experiment]
             res = s.get("result") or {}
             rows.append(dict(effect=args.effect, value=float(m.group(1)), experiment=experiment, mixture=mixture,
-                             observable=value, result=res.get(value), within_run_sem=res.get(sem),
+                             observable=value, result=res.get(value), within_run_sem=res.get(sem) if sem else None,
                              status=s["status"], wall_s=round(s.get("wall_time_s") or 0.0)))
     if not rows:
         raise SystemExit(f"no evaluations of {args.effect} on {args.model} under {args.case}/results/dem")
