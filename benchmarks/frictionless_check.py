@@ -40,8 +40,14 @@ TEST_CASE = ROOT / "tests" / "data" / "dem_case"
 PAPER_CASE = ROOT / "cases" / "fe-amorphous-bimodal"
 
 
+# no rolling resistance between particles nor along the walls (the floor)
+NO_ROLLING = {"rolling_resistance": {"coefficient": 0.0}, "wall_rolling_resistance": {"coefficient": 0.0}}
+
+
 def frictionless(settings, width: float, height: float):
-    s = EFFECTS["rolling_resistance"].apply(settings, {"coefficient": 0.0})
+    s = settings
+    for name, values in NO_ROLLING.items():
+        s = EFFECTS[name].apply(s, values)
     return dataclasses.replace(s, contact=dataclasses.replace(s.contact, friction=0.0), container="periodic",
                                container_diameters=width, bed_height_diameters=height, max_settle_time_s=2.0)
 

@@ -48,19 +48,35 @@ def test_cohesive_powder_packs_looser(dem_runs):
 
 
 def test_repose_angle_rises_with_rolling_friction(dem_runs):
+    # the particles' rolling friction alone: the walls and the plate (part of the walls here) keep
+    # the case's 0.1 (measured: 9.9 deg at 0.3, 16.7 deg at 0.6)
     _, low = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.3}})
     _, high = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.6}})
     assert low.ok and high.ok, (low.failure, low.message, high.failure, high.message)
-    assert 10 < low.result["repose_deg"] < high.result["repose_deg"] < 60
+    assert 3 < low.result["repose_deg"] < high.result["repose_deg"] < 60
     assert high.result["passed_fraction"] > 0.9
 
 
-def test_spheres_without_rolling_resistance_hold_no_heap(dem_runs):
-    # measured: the few spheres left keep rolling about the plate (not settled) or none stay (no heap);
+def test_the_walls_rolling_friction_is_an_effect_of_its_own_that_holds_the_heap(dem_runs):
+    # the same particles on a plate that resists rolling as much as they do stand steeper
+    # (measured: 9.9 deg on walls of 0.1, 26 deg on walls of 0.3): what the old rolling probe,
+    # which set both, mostly measured (issue #14)
+    _, particles = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.3}})
+    _, both = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.3},
+                                                 "wall_rolling_resistance": {"coefficient": 0.3}})
+    assert particles.ok and both.ok, (both.failure, both.message)
+    assert both.result["repose_deg"] > particles.result["repose_deg"] + 5
+
+
+@pytest.mark.parametrize("walls", [0.0, 0.1])
+def test_spheres_without_rolling_resistance_hold_no_heap(dem_runs, walls):
+    # measured: the few spheres left keep rolling about the plate (not settled: walls 0) or lie
+    # in a layer one or two spheres high (no heap: walls 0.1, a fitted "angle" of 0.00 deg);
     # either way the run gives no angle
-    _, st = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.0}})
+    _, st = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.0},
+                                               "wall_rolling_resistance": {"coefficient": walls}})
     assert (st.status, st.failure) in (("not_settled", None), ("failed", "no_heap"))
-    assert not st.ok and "repose_deg" not in st.result
+    assert not st.ok and not any(k.startswith("repose") for k in st.result), st.result
 
 
 def test_same_run_is_cached(dem_runs, dem_case):

@@ -72,7 +72,8 @@ def test_deck_switches_the_normal_model_and_only_with_the_effect(eepa_case):
         eepa_case.dem.contact.restitution)
     alone = build_setup(eepa_case, "0:1", "fill", resolution="quick",
                         settings=_settings(eepa_case, adhesion_eepa={"surface_energy": 2e-3},
-                                           rolling_resistance={"coefficient": 0.0}))
+                                           rolling_resistance={"coefficient": 0.0},
+                                           wall_rolling_resistance={"coefficient": 0.0}))
     assert alone.contact_line == "model edinburgh tangential history"
 
 

@@ -1,5 +1,6 @@
 """Effects as plug-ins and DEM model files (the groundwork of the validation loop)."""
 
+import dataclasses
 import shutil
 
 import pytest
@@ -11,7 +12,7 @@ from packcli.dem.setup import build_setup
 from packcli.effects import EFFECTS
 from packcli.errors import InputError
 
-from conftest import DEM_CASE
+from conftest import DEM_CASE, PAPER_CASE
 
 
 def test_every_effect_declares_itself():
@@ -171,3 +172,67 @@ def test_a_models_current_wall_friction_is_the_particles_unless_it_has_its_own(c
     assert wall.current_value(wall.apply(case.dem, {"coefficient": 0.8}), "coefficient") == 0.8
     assert EFFECTS["rolling_resistance"].current_value(case.dem, "coefficient") == 0.1  # the case's [dem.contact]
     assert EFFECTS["cohesion"].current_value(case.dem, "cohesion_energy_density") == 0.0  # off
+
+
+@pytest.mark.parametrize("name", list(EFFECTS))
+def test_an_effect_at_its_probe_changes_only_the_contacts_it_names(name):
+    """Issue #14: the rolling-resistance probe also set the walls and the funnel plate (a rough
+    plate's 0.9 lowered to 0.3), so a "more rolling resistance" probe lowered the coarse heap. From
+    the paper case's model (its own plate, walls with their own rolling friction), each effect's
+    probe may change a per-pair property only on the sides of its ``surfaces``."""
+    from packcli.dem.contact import SIDES, pair_properties
+    from packcli.dem.experiments import experiment
+
+    case = load_case(PAPER_CASE)
+    eff = EFFECTS[name]
+    probe = {p.name: p.probe for p in eff.parameters}
+    start = eff.reference or {p.name: eff.current_value(case.dem, p.name) for p in eff.parameters}
+    plate = experiment("repose").plate(case.dem)
+    assert plate, "the paper case's funnel has a plate of its own"
+
+    def sides(values):
+        s = eff.apply(case.dem, values)
+        return {prop: (pair.pp, pair.pw, pair.plate) for prop, pair in pair_properties(s.contact, s.effects_on(),
+                                                                                      plate).items()}
+
+    before, after = sides(start), sides(probe)
+    changed = {SIDES[i] for prop in set(before) | set(after) for i in range(3)
+               if before.get(prop, (0.0,) * 3)[i] != after.get(prop, (0.0,) * 3)[i]}
+    assert changed <= set(eff.surfaces), (name, changed)
+    assert "plate" not in changed  # no effect reaches a plate of its own
+    if eff.pair_values(probe) != eff.pair_values(start):
+        assert changed, name  # and one whose pair values differ does change them
+
+
+def test_rolling_resistance_is_the_particles_and_the_walls_have_their_own():
+    from packcli.dem.contact import pair_properties
+
+    case = load_case(DEM_CASE)
+    assert EFFECTS["wall_rolling_resistance"].current_value(case.dem, "coefficient") == 0.1  # [dem.contact]
+    s = EFFECTS["rolling_resistance"].apply(case.dem, {"coefficient": 0.6})
+    roll = pair_properties(s.contact, s.effects_on())["coefficientRollingFriction"]
+    assert (roll.pp, roll.pw, roll.plate) == (0.6, 0.1, 0.1)  # no plate of its own: the plate is the walls
+    s = EFFECTS["wall_rolling_resistance"].apply(case.dem, {"coefficient": 0.0})
+    roll = pair_properties(s.contact, s.effects_on())["coefficientRollingFriction"]
+    assert (roll.pp, roll.pw) == (0.1, 0.0)
+    # walls without a rolling resistance of their own have none, and walls alone switch the term on
+    s = EFFECTS["rolling_resistance"].apply(dataclasses.replace(case.dem, effects={}), {"coefficient": 0.3})
+    roll = pair_properties(s.contact, s.effects_on())["coefficientRollingFriction"]
+    assert (roll.pp, roll.pw) == (0.3, 0.0)
+    s = EFFECTS["wall_rolling_resistance"].apply(dataclasses.replace(case.dem, effects={}), {"coefficient": 0.3})
+    assert [e.name for e, _ in s.effects_on()] == ["wall_rolling_resistance"]
+    roll = pair_properties(s.contact, s.effects_on())["coefficientRollingFriction"]
+    assert (roll.pp, roll.pw) == (0.0, 0.3)
+
+
+def test_an_effect_that_sets_a_side_it_does_not_name_is_refused():
+    from packcli.dem.contact import pair_properties
+    from packcli.effects import Effect, Parameter
+
+    class Leaky(Effect):
+        def pair_values(self, values):
+            return {"coefficientRollingFriction": (values["x"], values["x"])}
+
+    leaky = Leaky("leaky", "sets the walls too", ("repose_deg",), (Parameter("x", "1", 0.0, 1.0, 0.5, "x"),))
+    with pytest.raises(ValueError, match="effect leaky sets the walls side of coefficientRollingFriction"):
+        pair_properties(load_case(DEM_CASE).dem.contact, [(leaky, {"x": 0.5})])

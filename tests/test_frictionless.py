@@ -12,7 +12,7 @@ from packcli.dem.setup import class_sizes
 from packcli.particles.rcp import MONOSIZED_RCP, rcp_fraction
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from frictionless_check import frictionless  # noqa: E402
+from frictionless_check import NO_ROLLING, frictionless  # noqa: E402
 
 pytestmark = pytest.mark.liggghts
 
@@ -26,7 +26,7 @@ def bed(dem_runs, dem_case, mixture):
     s = frictionless(dem_case.dem, WIDTH, WIDTH)
     changed = {k: getattr(s, k) for k in ("container", "container_diameters", "bed_height_diameters",
                                            "max_settle_time_s")}
-    r, st = dem_runs("fill", mixture, effects={"rolling_resistance": {"coefficient": 0.0}},
+    r, st = dem_runs("fill", mixture, effects=NO_ROLLING,
                      contact=s.contact, **changed)
     assert st.ok, (st.failure, st.message)
     return st.result, rcp_fraction(*class_sizes(r.setup.classes, 1.0))

@@ -43,7 +43,7 @@ def test_the_plate_is_its_own_type_with_its_own_friction():
     roll = matrix(text, "coefficientRollingFriction")
     p, w = setup.plate_type - 1, setup.wall_type - 1
     assert mu[0][p] == mu[p][1] == 0.9 and roll[0][p] == 0.9  # the rough base (ASSUMED defaults)
-    assert mu[0][w] == mu[0][1] == 0.5 and roll[0][w] == roll[0][1] == 0.1  # walls as the particles
+    assert mu[0][w] == mu[0][1] == 0.5 and roll[0][w] == roll[0][1] == 0.1  # the case's walls
     # restitution and the rest of the plate: as the walls
     e = matrix(text, "coefficientRestitution")
     assert e[0][p] == e[0][w]
@@ -59,19 +59,26 @@ def test_beds_have_no_plate_and_an_unset_plate_is_part_of_the_walls():
     assert "surface of its own" not in text
 
 
-@pytest.mark.parametrize("effect, values", [("wall_friction", {"coefficient": 0.2}),
-                                            ("rolling_resistance", {"coefficient": 0.6})])
-def test_effects_on_walls_or_particles_leave_the_plate_alone(effect, values):
+@pytest.mark.parametrize("effect, values, prop, side", [
+    ("wall_friction", {"coefficient": 0.2}, "coefficientFriction", "wall"),
+    ("wall_rolling_resistance", {"coefficient": 0.3}, "coefficientRollingFriction", "wall"),
+    ("rolling_resistance", {"coefficient": 0.6}, "coefficientRollingFriction", "particle"),
+    ("wall_adhesion", {"cohesion_energy_density": 5e4}, "cohesionEnergyDensity", "wall")])
+def test_effects_on_walls_or_particles_leave_the_plate_alone(effect, values, prop, side):
     case = load_case(DEM_CASE)
     s = EFFECTS[effect].apply(rough(case), values)
     setup, text = deck(case, "0:1", "repose", settings=s)
-    p = setup.plate_type - 1
+    p, w = setup.plate_type - 1, setup.wall_type - 1
     assert matrix(text, "coefficientFriction")[0][p] == 0.9
     assert matrix(text, "coefficientRollingFriction")[0][p] == 0.9
-    if effect == "wall_friction":
-        assert matrix(text, "coefficientFriction")[0][setup.wall_type - 1] == 0.2
-    else:
-        assert matrix(text, "coefficientRollingFriction")[0][0] == 0.6
+    value = next(iter(values.values()))
+    m = matrix(text, prop)
+    if side == "wall":  # the container and the funnel, not the particles
+        assert m[0][w] == value and m[0][0] != value
+    else:  # the particles, not the walls (the case's wall rolling friction 0.1)
+        assert m[0][0] == value and m[0][w] == 0.1
+    if prop == "cohesionEnergyDensity":  # a property an effect brings does not reach the plate
+        assert m[0][p] == 0.0
 
 
 def test_a_case_sets_its_plate(tmp_path):

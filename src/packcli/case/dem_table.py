@@ -138,8 +138,8 @@ class DemSettings:
     container_diameters: float | None = None
     bed_height_diameters: float | None = None
     max_particles: int = 60000
-    # particles are created at this solid fraction in the insertion region, then poured (an effect
-    # may lower it: clumps of spheres need more room to be placed without overlaps)
+    # particles are created at this solid fraction in the insertion region, then poured (a deck
+    # with clumps of spheres inserts them looser: dem/setup.py CLUMP_INSERT_VOLUME_FRACTION)
     insert_volume_fraction: float = 0.35
     # effect name -> validated parameter values: the case's base values ([dem.contact]) and what a
     # model file adds (later values replace earlier ones of the same effect)

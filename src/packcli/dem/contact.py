@@ -16,6 +16,7 @@ from ..errors import InputError
 # an attractive normal force model its "cohesion" model)
 TERMS = (("normal", "model"), ("tangential", "tangential"), ("attraction", "cohesion"), ("rolling", "rolling_friction"))
 BASE_TERMS = {"normal": "hertz", "tangential": "history"}
+SIDES = ("particles", "walls", "plate")  # the sides of a per-pair property (effects.Pair, Effect.surfaces)
 
 
 def contact_model(on) -> dict:
@@ -45,20 +46,26 @@ def contact_line(terms: dict) -> str:
 
 def pair_properties(contact, on, plate: dict | None = None) -> dict:
     """property name -> Pair(particle-particle, particle-wall, particle-plate): restitution and
-    friction from the base physics (walls as the particles), then every effect's values; a
-    property an effect brings starts at zero. ``plate``: property -> value of the experiment's
-    plate surface (its friction and rolling resistance); an effect changes the plate only where
-    it names a plate value, other properties of the plate are the walls'."""
-    plate = plate or {}
-    pairs = {"coefficientRestitution": [contact.restitution, contact.restitution, None],
-             "coefficientFriction": [contact.friction, contact.friction, plate.get("coefficientFriction")]}
+    friction from the base physics (walls as the particles), then every effect's values on the
+    sides of its ``surfaces``; a property an effect brings starts at zero. ``plate``: property ->
+    value of the experiment's plate surface of its own (its friction and rolling resistance), or
+    None: the plate is part of the walls. A plate of its own is changed by an effect only where the
+    effect names a plate value; what it does not state is the walls' base value (restitution,
+    friction) or zero (a property an effect brings: wall adhesion does not reach it)."""
+    base = {"coefficientRestitution": [contact.restitution, contact.restitution, None],
+            "coefficientFriction": [contact.friction, contact.friction, None]}
+    pairs = {name: list(sides) for name, sides in base.items()}
     for eff, values in on:
         for name, sides in eff.pair_values(values).items():
             cur = pairs.setdefault(name, [0.0, 0.0, None])
             for i, value in enumerate(sides):
                 if value is not None:
+                    if SIDES[i] not in eff.surfaces:  # a plug-in's mistake, not the user's input
+                        raise ValueError(f"effect {eff.name} sets the {SIDES[i]} side of {name} but acts on "
+                                         f"{', '.join(eff.surfaces)} (Effect.surfaces)")
                     cur[i] = value
-    for name, cur in pairs.items():  # a term switched on by an effect (rolling) meets the plate's value
-        if name in plate and cur[2] is None:
-            cur[2] = plate[name]
+    if plate:
+        for name, cur in pairs.items():
+            if cur[2] is None:
+                cur[2] = plate.get(name, None if name in base else 0.0)
     return {name: Pair(*v) for name, v in pairs.items()}

@@ -20,6 +20,9 @@ from .experiments import experiment as experiment_named
 
 # LIGGGHTS 3.8 on one core here: ~4.5 M particle-steps/s (shared/liggghts-notes.md), for the cost message
 PARTICLE_STEPS_PER_S = 4.5e6
+# clumps of spheres (LIGGGHTS multisphere) are inserted at most at this solid fraction: measured,
+# at 0.35 a third of the dimers of a bed were not placed (effects/shape.py)
+CLUMP_INSERT_VOLUME_FRACTION = 0.2
 
 
 @dataclass
@@ -287,6 +290,8 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
             sphere_sum = sum(4.0 / 3.0 * math.pi * sp[3] ** 3 for sp in spheres)
             classes[i] = replace(classes[i], spheres=tuple(tuple(sp) for sp in spheres), volume_weight=union / sphere_sum)
     clumps = any(c.spheres for c in classes)
+    if clumps:  # only a deck that has clumps: an effect changes only what it names (issue #14)
+        s = replace(s, insert_volume_fraction=min(s.insert_volume_fraction, CLUMP_INSERT_VOLUME_FRACTION))
     if clumps and mpi > 1:
         raise InputError("clumps of spheres (LIGGGHTS multisphere) run on one MPI rank only in LIGGGHTS-PUBLIC",
                          field="--mpi")

@@ -12,9 +12,10 @@ from .psd_tails import PSD_TAILS
 from .psd_width import PSD_WIDTH
 from .rolling_resistance import ROLLING_RESISTANCE
 from .shape import SHAPE
-from .wall import WALL_ADHESION, WALL_FRICTION
+from .wall import WALL_ADHESION, WALL_FRICTION, WALL_ROLLING_RESISTANCE
 
 EFFECTS: dict[str, Effect] = {e.name: e for e in (COHESION, ADHESION_EEPA, ROLLING_RESISTANCE, WALL_FRICTION,
-                                                 WALL_ADHESION, PSD_WIDTH, PSD_TAILS, SHAPE)}
+                                                 WALL_ROLLING_RESISTANCE, WALL_ADHESION, PSD_WIDTH, PSD_TAILS,
+                                                 SHAPE)}
 
 __all__ = ["EFFECTS", "Effect", "Pair", "Parameter"]

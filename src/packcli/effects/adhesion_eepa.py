@@ -46,7 +46,8 @@ class AdhesionEEPA(Effect):
 
     def pair_values(self, values):
         # the restitution comes from the plasticity (deck_values); the viscous part is near-elastic
-        return {"coefficientRestitution": (VISCOUS_RESTITUTION, VISCOUS_RESTITUTION)}
+        # (on every contact: the plate's too, one contact line)
+        return {"coefficientRestitution": (VISCOUS_RESTITUTION, VISCOUS_RESTITUTION, VISCOUS_RESTITUTION)}
 
     def deck_values(self, values, settings):
         return deck_values(settings.contact.restitution, values["surface_energy"], settings.size_scale)
@@ -67,6 +68,9 @@ ADHESION_EEPA = AdhesionEEPA(
     # EEPA at zero adhesion is not the Hertz baseline (plastic contacts, epsd2 rolling; measured on
     # the test case: bulk PF 1-2 points lower, a 1:0 heap 11 deg instead of none)
     reference={"surface_energy": 1e-9},
+    # its normal model is the walls' and the plate's too (one contact line): their viscous
+    # restitution follows it
+    surfaces=("particles", "walls", "plate"),
 )
 
 

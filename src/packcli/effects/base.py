@@ -58,6 +58,10 @@ class Effect:
     # whose switching-on changes more than its strength (EEPA: another normal and rolling model);
     # diagnose measures its response from there and reports the switch's own shift apart
     reference: dict | None = None
+    # the contacts whose per-pair properties it changes (the sides of pair_values): "particles"
+    # (particle-particle), "walls" (particle-wall), "plate" (a funnel plate of its own). An effect
+    # changes only what it names (tests/test_effects.py checks every effect at its probe)
+    surfaces: tuple = ("particles",)
 
     # ------------------------------------------------------------------ hooks (override)
     def is_on(self, values: dict) -> bool:
@@ -75,7 +79,8 @@ class Effect:
 
     def pair_values(self, values: dict) -> dict:
         """Per-pair properties it sets: name -> (particle-particle, particle-wall) or (..., particle-
-        plate); None keeps a side. An effect that names no plate value leaves the plate alone."""
+        plate); None keeps a side, and only the sides of its ``surfaces`` may be set. An effect that
+        names no plate value leaves the plate alone."""
         return {}
 
     def deck_values(self, values: dict, settings) -> dict:

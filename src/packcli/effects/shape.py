@@ -20,7 +20,8 @@ two spheres, its multisphere types numbered from 1, and the group of ``fix multi
 (LIGGGHTS-PUBLIC); ``nve/sphere`` on a clump's spheres integrates them a second time, so single
 spheres get ``nve/sphere`` as a group of their atom types after the one insertion (two insert
 fixes into two groups aborted without a message); clumps need a looser insertion region (at a
-solid fraction of 0.35 a third of the dimers were not placed); LIGGGHTS warns that its energy of
+solid fraction of 0.35 a third of the dimers were not placed: dem/setup.py inserts any deck that
+has clumps at CLUMP_INSERT_VOLUME_FRACTION, and a bed of S spheres stays as it was); LIGGGHTS warns that its energy of
 multisphere particles is not exact (the settle gate is a threshold on it, so it still closes).
 """
 
@@ -29,9 +30,6 @@ from __future__ import annotations
 import math
 
 from .base import Effect, Parameter
-
-INSERT_VOLUME_FRACTION = 0.2  # measured: at 0.35 a third of the dimers of a bed were not placed
-
 
 def lens_volume(r: float, d: float) -> float:
     """Volume shared by two spheres of radius r whose centres are d apart (0 <= d <= 2r)."""
@@ -71,9 +69,6 @@ class Shape(Effect):
         coarse = max(case.powders.values(), key=lambda p: characteristic_diameter(p.psd, p.fit)).name
         return {i: rod_spheres(values["aspect_ratio"], c.diameter_m) for i, c in enumerate(classes)
                 if c.powder == coarse}
-
-    def settings_update(self, values):
-        return {"insert_volume_fraction": INSERT_VOLUME_FRACTION} if self.is_on(values) else {}
 
 
 SHAPE = Shape(

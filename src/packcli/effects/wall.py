@@ -1,8 +1,12 @@
-"""Particle-wall contact different from particle-particle: wall friction and wall adhesion (the
-paper, section 3: fines "easily stick to the inner wall of the cylinder" and leave pores along
-it). Both move the packing of a narrow container; wall adhesion sets the wall side of the SJKR
-cohesion property (fragment cohesion.lmp.j2, shared with particle cohesion). Without a wall
-friction of its own a wall has the particles' friction."""
+"""Particle-wall contact different from particle-particle: wall friction, wall rolling resistance
+and wall adhesion (the paper, section 3: fines "easily stick to the inner wall of the cylinder"
+and leave pores along it). They move the packing of a narrow container and the flow along a
+funnel; wall adhesion sets the wall side of the SJKR cohesion property (fragment cohesion.lmp.j2,
+shared with particle cohesion), wall rolling resistance the wall side of the rolling friction
+(fragment rolling_resistance.lmp.j2). Without a wall friction of its own a wall has the
+particles' friction; without a rolling resistance of its own a wall has none (a rolling term
+switched on by the particles' effect meets 0 there). A funnel plate of its own
+([dem.repose] plate_*) keeps its values under all three."""
 
 from .base import Effect, Parameter
 
@@ -19,6 +23,14 @@ class WallFriction(Effect):
         return {"coefficientFriction": (None, values["coefficient"])}
 
 
+class WallRollingResistance(Effect):
+    def contact_terms(self, values):
+        return {"rolling": "cdt"}
+
+    def pair_values(self, values):
+        return {"coefficientRollingFriction": (None, values["coefficient"])}
+
+
 class WallAdhesion(Effect):
     def contact_terms(self, values):
         return {"attraction": "sjkr"}
@@ -33,6 +45,17 @@ WALL_FRICTION = WallFriction(
     moves=("bulk_pf", "tap_pf", "repose_deg"),
     parameters=(Parameter("coefficient", "1", 0.0, 2.0, 1.0, "particle-wall sliding friction coefficient"),),
     case_keys={"wall_friction": "coefficient"},
+    surfaces=("walls",),
+)
+
+WALL_ROLLING_RESISTANCE = WallRollingResistance(
+    name="wall_rolling_resistance",
+    description="resistance to rolling along the container and funnel walls (constant directional torque model)",
+    moves=("repose_deg", "bulk_pf", "tap_pf"),
+    parameters=(Parameter("coefficient", "1", 0.0, 1.0, 0.3, "particle-wall coefficient of rolling friction"),),
+    fragment="rolling_resistance",
+    case_keys={"wall_rolling_friction": "coefficient"},
+    surfaces=("walls",),
 )
 
 WALL_ADHESION = WallAdhesion(
@@ -43,4 +66,5 @@ WALL_ADHESION = WallAdhesion(
                           "SJKR cohesion energy density between particles and walls"),),
     fragment="cohesion",
     case_keys={"wall_cohesion_energy_density": "cohesion_energy_density"},
+    surfaces=("walls",),
 )

@@ -168,12 +168,14 @@ def read_repose(folder: Path, meta: dict) -> dict:
                      f"orifice {g['orifice_diameter_m'] * 1e3:.3g} mm)", result)
     heap = z <= g["tip_z_m"]
     res = angle_of_repose(x[heap], y[heap], z[heap], r[heap], radius=g["plate_radius_m"], floor=0.0)
-    result.update(res)
     d_max = 2.0 * float(r.max()) if len(r) else 0.0
     if not math.isfinite(res["repose_deg"]) or res.get("heap_height", 0.0) < 2.0 * d_max:
+        # the outcome keeps what was on the plate, not an angle fitted to a pile that is no heap
+        result.update({k: val for k, val in res.items() if k in ("heap_height", "sectors_fitted", "note")})
         raise NoHeap("no heap on the plate: the powder ran off it (spheres without rolling resistance or "
                      "cohesion cannot hold a heap)", result)
     check_value("angle of repose", res["repose_deg"], *REPOSE_RANGE, where)
+    result.update(res)
     return result
 
 
