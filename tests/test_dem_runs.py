@@ -248,3 +248,18 @@ def test_version_probe_leaves_no_file_behind(tmp_path, monkeypatch, liggghts):
     _version.cache_clear()
     assert Profile.from_env().version().startswith("LIGGGHTS")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_one_beds_own_error_is_the_scatter_between_seeds(dem_runs):
+    """The within-run error a prediction carries with one replicate (issue #14): a bed's spread
+    over its four quadrant columns (analysis/packing.py) must estimate how far another seed's bed
+    lands. Measured on the test case's 0:1 beds (8 seeds): SD over seeds 0.0074 (poured) and
+    0.0070 (tapped), rms within-run SE 0.0068 and 0.0075; slabs in height gave 2x too much."""
+    import numpy as np
+
+    runs = [dem_runs("tap", "0:1", seed=s)[1] for s in range(1, 9)]
+    assert all(st.ok for st in runs)
+    for value, own in (("bulk_pf", "bulk_pf_sem"), ("tap_pf_last", "tap_pf_last_sem")):
+        spread = np.std([st.result[value] for st in runs], ddof=1)
+        within = np.sqrt(np.mean([st.result[own] ** 2 for st in runs]))
+        assert 0.5 < within / spread < 2.0, (value, spread, within)

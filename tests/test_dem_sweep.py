@@ -127,3 +127,28 @@ def test_a_sweep_of_one_mixture_keeps_the_others(swept):
     assert res.exit_code == 0
     after = pd.read_csv(folder / "results.csv")
     assert set(after.mixture) == set(before.mixture) == {"1:0", "0:1"}
+
+
+def test_each_run_carries_its_own_error_into_the_prediction(swept):
+    """Issue #14: with one replicate the model's sigma was 0. A tap run's within-run errors (the
+    poured bed's spread over its slabs, the compaction law's plateau SE or the tapped bed's slabs)
+    are recorded per run and reach the prediction the loop uses, with no replicate scatter."""
+    import json as _json
+
+    from packcli.loop.predict import predictions_of
+
+    case, _ = swept
+    folder = case / "results" / "dem" / "baseline" / "quick"
+    runs = pd.read_csv(folder / "runs.csv")
+    results = pd.read_csv(folder / "results.csv")
+    for r in runs.itertuples():
+        res = _json.loads((folder / "runs" / r.run_id / "result.json").read_text())
+        assert r.bulk_pf_within_se == pytest.approx(res["bulk_pf_sem"], rel=1e-5) and 0 < r.bulk_pf_within_se < 0.05
+        tap_se = res["tap_pf_se"] if res["tap_pf_se"] is not None else res["tap_pf_last_sem"]
+        assert r.tap_pf_within_se == pytest.approx(tap_se, rel=1e-5) and 0 < r.tap_pf_within_se < 0.05
+    one = results[(results.observable == "bulk_pf")].set_index("mixture")
+    assert (one.n == 1).all() and one["sem"].isna().all()  # one replicate: no scatter between replicates
+    pred = predictions_of(results)
+    for m in ("1:0", "0:1"):
+        row = runs[runs.mixture == m].iloc[0]
+        assert row.bulk_pf_within_se > 0 and pred[(m, "bulk_pf")][1] == pytest.approx(row.bulk_pf_within_se)

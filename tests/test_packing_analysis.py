@@ -97,3 +97,23 @@ def test_periodic_cell_counts_spheres_across_its_sides_whole():
     box = Container("box", xlo=0, xhi=10, ylo=0, yhi=10)
     assert core_packing_fraction(x, y, z, r, box)["pf"] == pytest.approx(math.pi / 6, abs=1e-3)
     assert volume_in_window(x, y, z, r, box, 0, 10).sum() < volume_in_window(x, y, z, r, cell, 0, 10).sum()
+
+
+def test_quadrant_shares_split_each_sphere_by_volume():
+    from packcli.analysis.packing import Container, quadrant_shares
+
+    box = Container("box", xlo=0.0, xhi=4.0, ylo=0.0, yhi=4.0)
+    x = np.array([0.5, 2.0, 2.0, 3.5])
+    y = np.array([0.5, 3.0, 2.0, 3.5])
+    s = quadrant_shares(x, y, np.full(4, 0.4), box)
+    assert s.sum(axis=1) == pytest.approx(np.ones(4))
+    assert s[0].tolist() == [1.0, 0.0, 0.0, 0.0] and s[3].tolist() == [0.0, 0.0, 0.0, 1.0]
+    assert s[1] == pytest.approx([0.0, 0.5, 0.0, 0.5])  # centred on the x plane: half each side
+    assert s[2] == pytest.approx([0.25] * 4)  # on the centre point
+    # a plane at 0.2 r from the centre leaves (r - s)^2 (2r + s) / 4r^3 beyond it (the cap volume)
+    off = quadrant_shares(np.array([2.08]), np.array([3.0]), np.array([0.4]), box)[0]
+    assert off[1] == pytest.approx(0.8**2 * 2.2 / 4)
+    # in a periodic cell the part of a sphere across a side counts where it wraps to
+    cell = Container("periodic", xlo=0.0, xhi=4.0, ylo=0.0, yhi=4.0)
+    w = quadrant_shares(np.array([0.0]), np.array([1.0]), np.array([0.4]), cell)[0]
+    assert w == pytest.approx([0.5, 0.0, 0.5, 0.0])

@@ -562,7 +562,9 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
         for r in res.results.itertuples():
             if r.observable in ("bulk_pf", "tap_pf", "repose_deg", "hausner_ratio"):
                 sem = "" if r.sem != r.sem else f" ± {r.sem:.4f}"
-                click.echo(f"  {r.mixture:<6} {r.observable:<14} {r.value:.4f}{sem}  (n={r.n})")
+                own = getattr(r, "within_sem", math.nan)
+                own = "" if own != own else f", within-run ± {own:.4f}"
+                click.echo(f"  {r.mixture:<6} {r.observable:<14} {r.value:.4f}{sem}  (n={r.n}{own})")
         for r in res.failed:
             click.echo(f"  FAILED {_status_line(r)}")
         from .dem.sweep import convergence_summary

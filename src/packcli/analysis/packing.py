@@ -53,6 +53,35 @@ class Container:
                          floor=self.floor)
 
 
+def _beyond(s, r):
+    """Share of a sphere's volume beyond a plane at signed distance s from its centre (exact)."""
+    s = np.clip(s, -r, r)
+    return (r - s) ** 2 * (2.0 * r + s) / (4.0 * r**3)
+
+
+def quadrant_shares(x, y, r, container: "Container") -> np.ndarray:
+    """Each sphere's share in each quadrant column about the cross-section's centre, (n, 4) in the
+    order (x-, y-), (x-, y+), (x+, y-), (x+, y+): the product of its shares on either side of the
+    two dividing planes (exact but for the few spheres on both; a periodic cell's parts across
+    its sides counted where they wrap to)."""
+    x, y, r = (np.asarray(a, float) for a in (x, y, r))
+
+    def high(c, lo, hi, u):
+        h = _beyond(c - u, r)
+        if container.kind == "periodic":  # across the side: the part below lo is high, above hi low
+            h = h - _beyond(hi - u, r) + _beyond(u - lo, r)
+        return np.clip(h, 0.0, 1.0)
+
+    if container.kind == "cylinder":
+        hx = high(container.x0, -np.inf, np.inf, x)
+        hy = high(container.y0, -np.inf, np.inf, y)
+    else:
+        hx = high(0.5 * (container.xlo + container.xhi), container.xlo, container.xhi, x)
+        hy = high(0.5 * (container.ylo + container.yhi), container.ylo, container.yhi, y)
+    lx, ly = 1.0 - hx, 1.0 - hy
+    return np.stack([lx * ly, lx * hy, hx * ly, hx * hy], axis=1)
+
+
 def sphere_volumes(r) -> np.ndarray:
     return 4.0 / 3.0 * np.pi * np.asarray(r, float) ** 3
 
@@ -97,6 +126,12 @@ def bulk_packing_fraction(x, y, z, r, container: Container, *, cell: float | Non
     estimator of what a density measurement reads. Walls and floor are kept: they are in the
     measurement too. ``weights``: each sphere's share of its particle's volume (the spheres of a
     clump overlap: its union volume over their sum; None = whole spheres).
+
+    ``pf_sem``: the bed's own error of ``pf``, the standard error over the four quadrant columns
+    of the cross-section (about its centre, the full measured height; quadrant_shares splits each
+    sphere between them): how much the packing varies from place to place in one bed. Columns,
+    not slabs in height: every column has the same floor and surface, whose layering would make
+    slabs differ systematically rather than by chance.
     """
     x, y, z, r = (np.asarray(a, float) for a in (x, y, z, r))
     if len(r) == 0:
@@ -108,12 +143,13 @@ def bulk_packing_fraction(x, y, z, r, container: Container, *, cell: float | Non
     w = np.ones_like(r) if weights is None else np.asarray(weights, float)
     vol = (sphere_volumes(r) * w).sum()
     h_cut = height - trim_diameters * d
+    pf = pf_sem = float("nan")
     if h_cut > d:
-        below = (volume_in_window(x, y, z, r, container, container.floor, container.floor + h_cut) * w).sum()
-        pf = float(below / (container.area * h_cut))
-    else:
-        pf = float("nan")
-    return {"pf": pf, "pf_total": float(vol / (container.area * height)), "bed_height": float(height),
+        below = volume_in_window(x, y, z, r, container, container.floor, container.floor + h_cut) * w
+        pf = float(below.sum() / (container.area * h_cut))
+        per = (quadrant_shares(x, y, r, container) * below[:, None]).sum(axis=0) / (0.25 * container.area * h_cut)
+        pf_sem = float(per.std(ddof=1) / 2.0)  # sqrt(4) quadrants
+    return {"pf": pf, "pf_sem": pf_sem, "pf_total": float(vol / (container.area * height)), "bed_height": float(height),
             "n": int(len(r)), "surface_cells": int(np.isfinite(cells).sum()),
             "surface_roughness": float(np.nanstd(np.where(np.isfinite(cells), cells, np.nan)))}
 

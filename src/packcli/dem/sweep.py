@@ -21,6 +21,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from .. import __version__
@@ -359,6 +360,7 @@ def _cost_fields(fc, st) -> dict:
 
 
 # the columns of a sweep folder's tables that packcli reads back
+WITHIN_SUFFIX = "_within_se"  # runs.csv: a result's own standard error (Experiment.within_run_se)
 TABLE_COLUMNS = {"runs.csv": ("experiment", "mixture"),
                  "results.csv": ("mixture", "experiment", "observable", "value", "sem", "n", "n_failed")}
 TABLE_CAP = 256 << 20  # a runs table of 100,000 runs is about 30 MB
@@ -412,21 +414,40 @@ def runs_table(rendered, runs, prices=None) -> pd.DataFrame:
                   "levelling_points", "particles", "passed_fraction"):
             v = s.result.get(k) if s.result else None
             row[k] = float(v) if v is not None else math.nan
+        # each result's own error, where its experiment knows one (a column <result>_within_se)
+        own = EXPERIMENTS[r.meta["experiment"]].within_run_se(s.result) if s.ok and s.result else {}
+        for k, v in own.items():
+            if v is not None and math.isfinite(v) and k in EXPERIMENTS[r.meta["experiment"]].result_columns:
+                row[k + WITHIN_SUFFIX] = float(v)
         rows.append(row)
     return pd.DataFrame(rows)
 
 
 def aggregate(table: pd.DataFrame) -> pd.DataFrame:
-    """Mean and standard error over the finished replicates; failed runs give no numbers."""
+    """Mean and standard error over the finished replicates (``sem``), and the error the runs carry
+    by themselves (``within_sem``: their within-run SEs, Experiment.within_run_se, for the mean of
+    n runs: sqrt(mean s_i^2 / n)); failed runs give no numbers."""
     rows = []
     if table.empty:
-        return pd.DataFrame(columns=["mixture", "experiment", "observable", "value", "sem", "n", "n_failed"])
+        return pd.DataFrame(columns=["mixture", "experiment", "observable", "value", "sem", "n", "n_failed",
+                                     "within_sem"])
     for (mix, exp), g in table.groupby(["mixture", "experiment"], sort=False):
         ok = g[g.status == "finished"]
         for col in EXPERIMENTS[exp].result_columns:
-            vals = ok[col].dropna().to_numpy()
+            has = ok[col].notna()
+            vals = ok.loc[has, col].to_numpy()
+            own = ok.loc[has, col + WITHIN_SUFFIX].dropna().to_numpy() if col + WITHIN_SUFFIX in ok else []
             rows.append({"mixture": mix, "experiment": exp, "observable": col,
                          "value": float(vals.mean()) if len(vals) else math.nan,
                          "sem": float(vals.std(ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.nan,
-                         "n": int(len(vals)), "n_failed": int(len(g) - len(ok))})
+                         "n": int(len(vals)), "n_failed": int(len(g) - len(ok)),
+                         "within_sem": float(math.sqrt(np.mean(own**2) / len(vals))) if len(own) else math.nan})
     return pd.DataFrame(rows)
+
+
+def prediction_sem(sem: float, within_sem: float) -> float:
+    """A DEM prediction's standard error: the replicates' scatter and the runs' own errors in
+    quadrature (0 where neither is known). With several replicates this counts the within-run part
+    twice (it is in their scatter too): erring wide, where one replicate alone would count none."""
+    parts = [x for x in (sem, within_sem) if x is not None and x == x]
+    return float(math.hypot(*parts)) if parts else 0.0

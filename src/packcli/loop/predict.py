@@ -6,6 +6,7 @@ test may stand in for it with arithmetic."""
 from __future__ import annotations
 
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
+from ..dem.sweep import prediction_sem, run_sweep
 
 
 class Runs:
@@ -30,18 +31,17 @@ def plan_of(points_or_meas) -> dict:
 
 def predictions_of(results) -> dict:
     """(mixture, observable) -> (value, sem) from a sweep's results table, each observable from
-    the experiment that measures it (MEASURED_BY); a mean without a number is no prediction."""
+    the experiment that measures it (MEASURED_BY); a mean without a number is no prediction. The
+    sem is the replicates' and the runs' own errors together (dem/sweep.py prediction_sem)."""
     out = {}
     for r in results.itertuples():
         if r.experiment == MEASURED_BY.get(r.observable) and r.value == r.value:
-            out[(r.mixture, r.observable)] = (float(r.value), 0.0 if r.sem != r.sem else float(r.sem))
+            out[(r.mixture, r.observable)] = (float(r.value), prediction_sem(r.sem, getattr(r, "within_sem", None)))
     return out
 
 
 def predict(case, settings, name: str, plan: dict, *, resolution: str, jobs: int, replicates) -> tuple[dict, Runs]:
     """Run (or find cached) the model ``settings`` under ``name`` for the plan; (predictions, runs)."""
-    from ..dem.sweep import run_sweep
-
     order = list(case.mixtures)
     pred, results = {}, []
     for exp in sorted(plan, key=list(EXPERIMENTS).index):

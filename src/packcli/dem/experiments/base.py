@@ -50,6 +50,12 @@ class Experiment:
     def boundary(self, geometry: dict) -> str:
         return "f f f"
 
+    def within_run_se(self, result: dict) -> dict:
+        """result column -> the standard error one run of it carries by itself (a heap's sector
+        scatter, a bed's spread over its core blocks, the compaction law's asymptote): the error
+        a prediction has even with one replicate (issue #14). Missing or NaN: none known."""
+        return {}
+
     def plate(self, settings) -> dict | None:
         """The per-pair values of a plate surface of its own (property -> value), or None: no plate."""
         return None

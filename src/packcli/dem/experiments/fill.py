@@ -176,6 +176,12 @@ def packing(frame, box: Container, where, meta):
     return bulk, core
 
 
+def bed_within_run_se(result: dict) -> dict:
+    """A poured bed's own errors: each PF estimator's SE over horizontal slabs of its window
+    (analysis/packing.py), the spread of the packing from place to place within the bed."""
+    return {"bulk_pf": result.get("bulk_pf_sem"), "bulk_core_pf": result.get("bulk_core_pf_sem")}
+
+
 def read_fill(folder: Path, meta: dict) -> dict:
     inserted = inserted_count(folder)
     frame = read_frames(folder, meta, "fill.dump")[-1]
@@ -183,7 +189,8 @@ def read_fill(folder: Path, meta: dict) -> dict:
     check_bed(frame, meta, inserted, where)
     bulk, core = packing(frame, container(meta), where, meta)
     mixed = bed_segregation(frame, meta)
-    return {"bulk_pf": bulk["pf"], "bulk_total_pf": bulk["pf_total"], "bulk_core_pf": core["pf"],
+    return {"bulk_pf": bulk["pf"], "bulk_pf_sem": bulk["pf_sem"], "bulk_total_pf": bulk["pf_total"],
+            "bulk_core_pf": core["pf"],
             "bulk_core_pf_sem": core["sem"],
             "bed_height_m": bulk["bed_height"], "particles": bulk["n"],
             "bed_height_diameters": bulk["bed_height"] / max(cl["diameter_m"] for cl in meta["classes"]),
@@ -217,6 +224,9 @@ class Fill(Experiment):
 
     def read_results(self, folder, meta):
         return read_fill(folder, meta)
+
+    def within_run_se(self, result):
+        return bed_within_run_se(result)
 
 
 FILL = Fill(name="fill", template="cylinder_fill.lmp.j2", observables=("bulk_pf",),

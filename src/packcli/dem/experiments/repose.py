@@ -207,6 +207,10 @@ class Repose(Experiment):
     def read_results(self, folder, meta):
         return read_repose(folder, meta)
 
+    def within_run_se(self, result):
+        # the SE of the mean over the heap's fitted sectors (analysis/repose.py)
+        return {"repose_deg": result.get("repose_sem")}
+
 
 REPOSE = Repose(name="repose", template="repose_funnel.lmp.j2", observables=("repose_deg",),
                 result_columns=("repose_deg",), lost_atoms="ignore", geometry_keys=REPOSE_GEOMETRY)

@@ -26,6 +26,7 @@ from .fill import (
     Fill,
     bed_layout,
     bed_segregation,
+    bed_within_run_se,
     check_bed,
     container,
     packing,
@@ -88,7 +89,8 @@ def read_tap(folder: Path, meta: dict) -> dict:
     out.update({
         "tap_pf": tap_pf, "tap_pf_se": fit["asymptote_se"] if plateau else float("nan"),
         "tap_pf_basis": "plateau of the compaction law" if plateau else f"last tap ({fit['note']})",
-        "tap_pf_last": float(curve[-1]), "tap_total_pf": last["pf_total"], "tap_core_pf": core["pf"],
+        "tap_pf_last": float(curve[-1]), "tap_pf_last_sem": last["pf_sem"], "tap_total_pf": last["pf_total"],
+        "tap_core_pf": core["pf"],
         "tap_core_pf_sem": core["sem"], "taps": done, "plateau_reached": bool(stopped),
         "compaction_taps": taps, "compaction_curve": curve.tolist(), "levelling_points": levelling(curve),
         "compaction_fit": fit,
@@ -135,6 +137,18 @@ class Tap(Fill):
 
     def read_results(self, folder, meta):
         return read_tap(folder, meta)
+
+    def within_run_se(self, result):
+        out = bed_within_run_se(result)
+        # the plateau's SE where the compaction law fixed one, else the tapped bed's spread over its slabs
+        se = result.get("tap_pf_se")
+        out["tap_pf"] = se if se is not None and math.isfinite(se) else result.get("tap_pf_last_sem")
+        out["tap_pf_last"] = result.get("tap_pf_last_sem")
+        out["tap_core_pf"] = result.get("tap_core_pf_sem")
+        t, b, st, sb = result.get("tap_pf"), result.get("bulk_pf"), out["tap_pf"], out["bulk_pf"]
+        if None not in (t, b, st, sb) and b > 0:  # H = tap / bulk: relative errors in quadrature
+            out["hausner_ratio"] = t / b * math.hypot(st / t, sb / b)
+        return out
 
 
 TAP = Tap(name="tap", template="tap_settling.lmp.j2", observables=("bulk_pf", "tap_pf"),
