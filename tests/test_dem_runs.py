@@ -263,3 +263,18 @@ def test_one_beds_own_error_is_the_scatter_between_seeds(dem_runs):
         spread = np.std([st.result[value] for st in runs], ddof=1)
         within = np.sqrt(np.mean([st.result[own] ** 2 for st in runs]))
         assert 0.5 < within / spread < 2.0, (value, spread, within)
+
+
+def test_one_heaps_sector_scatter_is_about_the_scatter_between_seeds(dem_runs):
+    """A heap's own error is the SE over its fitted sectors (analysis/repose.py). Measured on the
+    test case's 0:1 heap (particle rolling 0.6, 8 seeds): SD over seeds 3.3 deg, rms sector SE
+    4.8 deg: it errs wide, not narrow."""
+    import numpy as np
+
+    heaps = [dem_runs("repose", "0:1", seed=s, effects={"rolling_resistance": {"coefficient": 0.6}})[1]
+             for s in range(1, 9)]
+    ok = [st.result for st in heaps if st.ok]
+    assert len(ok) >= 6
+    spread = np.std([r["repose_deg"] for r in ok], ddof=1)
+    within = np.sqrt(np.mean([r["repose_sem"] ** 2 for r in ok]))
+    assert 0.6 < within / spread < 3.0, (spread, within)

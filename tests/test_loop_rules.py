@@ -135,3 +135,75 @@ def test_a_written_model_file_holds_its_values_to_the_last_bit(case):
                 contact={"friction": 1 / 3})
     m = load_model(case, "bits")
     assert m.effects["adhesion_eepa"]["surface_energy"] == value and m.contact["friction"] == 1 / 3
+
+
+def _noisy(name, at_points, se, **kw):
+    r = _response(name, at_points, **kw)
+    r.at_points_se = np.asarray(se, float)
+    return r
+
+
+def test_the_explained_share_has_an_interval_that_widens_with_the_noise():
+    R = np.array([1.0, 2.0, -1.0, 0.5])
+    residual = 2.0 * R
+    # well resolved: a residual 40 sigma large, a response known to 1 %
+    sharp, *_ = diag_mod.rank(residual, np.full(4, 0.05), list("abcd"), [_noisy("a", R, 0.01 * np.abs(R))])
+    # the same numbers with a response as uncertain as it is large and a residual of ~2 sigma
+    vague, *_ = diag_mod.rank(residual, np.full(4, 1.5), list("abcd"), [_noisy("a", R, np.abs(R))])
+    s, v = sharp[0], vague[0]
+    assert s["explained"] == pytest.approx(1.0) == v["explained"]  # the point estimate is the same
+    assert s["explained_lo"] > 0.95 and s["resolved_points"] == 4
+    assert v["explained_lo"] < s["explained_lo"] - 0.3 and v["resolved_points"] == 0  # |R| = SE: unresolved
+    assert v["explained_lo"] <= v["explained"] and s["explained_lo"] <= s["explained_hi"] <= 1.0
+
+
+def _verdict_of(ranking, responses, measured, model_pred, mixtures):
+    by_effect = {r.effect: (r.at_points, r.by_observable) for r in responses}
+    given = diag_mod.Given(measured, model_pred, mixtures, {})
+    return diag_mod._verdict(ranking, by_effect, 30.0, given, "baseline")
+
+
+def test_two_effects_whose_intervals_overlap_cannot_be_separated_and_the_unmeasured_angle_would():
+    # cohesion and rolling resistance shift the three bulk PFs alike; only the angle, not measured,
+    # differs: cohesion raises it by 2 deg, rolling by 8 deg (the issue's hidden-rolling twin)
+    mixtures = ["1:0", "1:1", "0:1"]
+    R_coh = np.array([-0.010, -0.012, -0.008])
+    R_rol = np.array([-0.011, -0.011, -0.009])
+    coh = _noisy("cohesion", R_coh, [0.003] * 3)
+    rol = _noisy("rolling_resistance", R_rol, [0.003] * 3)
+    coh.by_observable = {"bulk_pf": R_coh, "repose_deg": np.array([np.nan, np.nan, 2.0])}
+    rol.by_observable = {"bulk_pf": R_rol, "repose_deg": np.array([np.nan, np.nan, 8.0])}
+    residual = 1.0 * R_rol
+    ranking, *_ = diag_mod.rank(residual, np.full(3, 0.002), [f"{m} bulk_pf" for m in mixtures], [coh, rol])
+    measured = {(m, "bulk_pf") for m in mixtures}
+    model = {**{(m, "bulk_pf"): (0.60, 0.0) for m in mixtures}, ("0:1", "repose_deg"): (20.0, 0.5)}
+    verdict, sentence, _ = _verdict_of(ranking, [coh, rol], measured, model, mixtures)
+    assert verdict == "ambiguous", sentence
+    assert "cannot separate" in sentence and "the angle of repose of 0:1" in sentence
+    # both predictions at their fitted strengths, and how well the angle must be known
+    a = {r["effect"]: r["scale_used"] for r in ranking}
+    assert f"{20.0 + a['cohesion'] * 2.0:.3g}" in sentence and f"{20.0 + a['rolling_resistance'] * 8.0:.3g}" in sentence
+
+
+def test_the_separating_measurement_is_never_one_already_given():
+    mixtures = ["1:0", "0:1"]
+    R1, R2 = np.array([-0.01, -0.01]), np.array([-0.01, -0.011])
+    e1, e2 = _noisy("e1", R1, [0.002] * 2), _noisy("e2", R2, [0.002] * 2)
+    # they differ most in the angle of 0:1, which the user measured: the tap density of 1:0 is named
+    e1.by_observable = {"repose_deg": np.array([0.0, 1.0]), "tap_pf": np.array([0.0, 0.0])}
+    e2.by_observable = {"repose_deg": np.array([0.0, 9.0]), "tap_pf": np.array([0.004, 0.0])}
+    ranking, *_ = diag_mod.rank(R1, np.full(2, 0.002), ["1:0 bulk_pf", "0:1 bulk_pf"], [e1, e2])
+    measured = {("1:0", "bulk_pf"), ("0:1", "bulk_pf"), ("0:1", "repose_deg")}
+    model = {("1:0", "bulk_pf"): (0.6, 0), ("0:1", "bulk_pf"): (0.6, 0), ("0:1", "repose_deg"): (20.0, 0),
+             ("1:0", "tap_pf"): (0.65, 0), ("0:1", "tap_pf"): (0.66, 0)}
+    verdict, sentence, _ = _verdict_of(ranking, [e1, e2], measured, model, mixtures)
+    assert verdict == "ambiguous" and "the tap density of 1:0" in sentence and "angle" not in sentence, sentence
+
+
+def test_an_effect_whose_response_is_lost_in_the_noise_is_not_the_answer():
+    R = np.array([0.01, 0.01, 0.01])
+    r = _noisy("a", R, [0.02] * 3)  # each response point is half its SE
+    ranking, *_ = diag_mod.rank(3.0 * R, np.full(3, 0.002), list("pqr"), [r])
+    verdict, sentence, _ = _verdict_of(ranking, [r], set(), {}, [])
+    assert ranking[0]["explained"] > 0.9 and verdict == "unresolved"
+    assert "within the runs' noise" in sentence and "--replicates" in sentence

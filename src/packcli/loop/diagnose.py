@@ -6,9 +6,12 @@
 2. Sensitivity: for each candidate effect not in the model, the model is run with the effect at
    its probe strength (cached like every run); the response on every measured point is
    R = pred(model + effect) - pred(model). The residual r = measured - model is fitted as a
-   non-negative multiple of R, weighted by 1/sigma^2 (sigma: the measurement's and the DEM
-   replicates' errors together):  a = max(0, <R, r>_w / <R, R>_w). Reported: the fraction of
-   the weighted squared residual explained, 1 - |r - aR|^2_w / |r|^2_w; the implied parameter
+   non-negative multiple of R, weighted by 1/sigma^2 (sigma: the measurement's error and the
+   model's, its replicates' scatter and each run's own error together, loop/predict.py):
+   a = max(0, <R, r>_w / <R, R>_w). Reported: the fraction of the weighted squared residual
+   explained, 1 - |r - aR|^2_w / |r|^2_w, with a 68 % interval (draws of the residual and of the
+   response within their errors; R's error is the probe's and its reference's in quadrature),
+   how many points resolve the response (|R| > 2 SE); the implied parameter
    (linear between the model's value and the probe), whether it lies in the effect's physical
    range — the explained fraction is computed with the fit capped at the range's edge, since an
    effect explains only what it can do at a physical strength; and the points that carry the
@@ -18,10 +21,13 @@
    one strong probe does not throw the repose angles out of every candidate's evidence. An effect
    whose switching-on changes more than its strength (EEPA: another normal and rolling model)
    has its response measured from itself at zero strength; the switch's own shift is reported.
-3. Verdicts: two candidates whose weighted responses are nearly collinear (cos > 0.95) and
-   explain about as much cannot be told apart by these data — the observable the DEM predicts
-   where their responses differ most is named as the measurement that would. A misfit within the
-   uncertainties (chi^2/N < 2), or no candidate explaining a third of it, is said as such.
+3. Verdicts: a misfit within the uncertainties (chi^2/N < 2), or no candidate explaining a
+   third of it, is said as such; a best candidate whose response no point resolves is
+   "unresolved" (more replicates would tell). Two candidates that both explain a third or more
+   with overlapping intervals, or whose weighted responses are nearly collinear (cos > 0.95) and
+   explain about as much, cannot be told apart by these data: the measurement not given yet
+   where the two, each at its fitted strength, predict most differently is named, with both
+   predictions and how well it must be known.
 """
 
 from __future__ import annotations
@@ -112,6 +118,12 @@ class Response:
     by_observable: dict
     moves: tuple = ()
     failed_runs: int = 0
+    # the response's standard error at each point (the probe's and its reference's prediction
+    # errors in quadrature, per probe strength like the response); None: not known (0)
+    at_points_se: np.ndarray | None = None
+
+    def se(self) -> np.ndarray:
+        return np.zeros_like(self.at_points) if self.at_points_se is None else np.asarray(self.at_points_se, float)
 
 
 def measure_response(eff, base, points, base_pred, mixtures, run, measured_observables) -> tuple[Response, list]:
@@ -164,12 +176,40 @@ def measure_response(eff, base, points, base_pred, mixtures, run, measured_obser
             return math.nan
         return (pred[key][0] - ref_pred[key][0]) / (strength[key] - now)
 
+    def per_unit_se(key):  # the difference of two predictions: their errors in quadrature
+        if key not in pred or key not in ref_pred or strength[key] == now:
+            return math.nan
+        return math.hypot(pred[key][1], ref_pred[key][1]) / abs(strength[key] - now)
+
     span = probe[pname] - now  # responses are reported per probe strength (per-unit x span)
     p = eff.parameter(pname)
     return Response(eff.name, pname, p.unit, p.lo, p.hi, now, probe[pname],
                     np.array([per_unit(k) * span for k in measured]),
                     {o: np.array([per_unit((m, o)) * span for m in mixtures]) for o in DEM_OBSERVABLES},
-                    tuple(eff.moves), failed), notes
+                    tuple(eff.moves), failed, np.array([per_unit_se(k) * abs(span) for k in measured])), notes
+
+
+def _fit(rw, Rw, r):
+    """The non-negative multiple of one weighted response that fits the weighted residual, and the
+    share it explains with the fit capped at the physical range's edge; rows of ``rw``/``Rw`` may be
+    draws (the bootstrap), the last axis the points."""
+    denom = np.sum(Rw * Rw, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(denom > 0, np.maximum(0.0, np.sum(Rw * rw, axis=-1) / np.where(denom > 0, denom, 1.0)), 0.0)
+    # an effect can explain only what it does inside its physical range: the fit is capped there
+    edge = r.hi if r.probe >= r.now else r.lo
+    a_max = (edge - r.now) / (r.probe - r.now) if r.probe != r.now else 0.0
+    a_used = np.minimum(a, max(a_max, 0.0))
+    tot = np.sum(rw * rw, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        explained = np.where(tot > 0, 1.0 - np.sum((rw - a_used[..., None] * Rw) ** 2, axis=-1) / np.where(
+            tot > 0, tot, 1.0), 0.0)
+    return a, a_used, np.maximum(explained, 0.0)
+
+
+BOOTSTRAP_DRAWS = 2000
+INTERVAL = (16.0, 84.0)  # percentiles: a 68 % interval, one sigma's worth
+RESOLVED_SE = 2.0  # a response is resolved at a point where |R| > 2 SE
 
 
 def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndarray, dict]:
@@ -177,8 +217,11 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
     point, its sigma, a label per point and each candidate's Response. Every candidate is judged
     on the points where all of them gave a number; the residual is fitted as a non-negative
     multiple a of each response (weighted 1/sigma^2), capped where the implied parameter leaves
-    the physical range; explained = 1 - |r - a R|^2_w / |r|^2_w. Returns (ranking best first,
-    chi2/N on the common points, the common-point mask, effect -> weighted response there)."""
+    the physical range; explained = 1 - |r - a R|^2_w / |r|^2_w. Its interval: the 16-84 %
+    spread (about the median, placed about the estimate) of draws that add to the residual a
+    normal error of its sigma and to every response one of its SE (the same residual draws for
+    every candidate); a response is resolved at the points where |R| > 2 SE. Returns (ranking best first, chi2/N on the common points, the
+    common-point mask, effect -> weighted response there)."""
     residual, sigma = np.asarray(residual, float), np.asarray(sigma, float)
     w = 1.0 / sigma
     rw = residual * w
@@ -186,26 +229,29 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
         np.ones(len(residual), bool)
     rw_c = rw[common]
     chi2 = float(np.mean(rw_c**2)) if common.any() else float(np.mean(rw**2))
-    tot = float(np.sum(rw_c**2))
     idx = np.where(common)[0]
+    rng = np.random.default_rng(20261217)  # fixed: a diagnosis of the same runs says the same
+    rw_draws = rw_c + rng.standard_normal((BOOTSTRAP_DRAWS, len(rw_c)))  # (r + sigma z) / sigma
     ranking, weighted = [], {}
     for r in responses:
         Rw = r.at_points[common] * w[common]
+        se = np.nan_to_num(r.se()[common], nan=0.0)
         weighted[r.effect] = Rw
-        denom = float(Rw @ Rw)
-        a = max(0.0, float(Rw @ rw_c) / denom) if denom > 0 else 0.0
+        a, a_used, explained = (float(x) for x in _fit(rw_c, Rw, r))
         implied = r.now + a * (r.probe - r.now)
-        # an effect can explain only what it does inside its physical range: the fit is capped there
-        edge = r.hi if r.probe >= r.now else r.lo
-        a_max = (edge - r.now) / (r.probe - r.now) if r.probe != r.now else 0.0
-        a_used = min(a, max(a_max, 0.0))
-        explained = 1.0 - float(np.sum((rw_c - a_used * Rw) ** 2)) / tot if tot > 0 else 0.0
+        Rw_draws = Rw + rng.standard_normal((BOOTSTRAP_DRAWS, len(Rw))) * se * w[common]
+        # the draws' spread about their median, put about the estimate: noise added to a residual
+        # lowers what any fit explains, so the draws themselves sit low
+        lo, mid, hi = np.percentile(_fit(rw_draws, Rw_draws, r)[2], (INTERVAL[0], 50.0, INTERVAL[1]))
+        lo, hi = max(0.0, explained - (mid - lo)), min(1.0, explained + (hi - mid))
+        resolved = int(np.sum(np.abs(r.at_points[common]) > RESOLVED_SE * se))
         contrib = a_used * Rw * rw_c
         evidence = [labels[idx[i]] for i in np.argsort(-contrib)[:3] if contrib[i] > 0]
-        ranking.append({"effect": r.effect, "explained": max(0.0, explained), "scale": a, "parameter": r.parameter,
+        ranking.append({"effect": r.effect, "explained": explained, "explained_lo": float(lo),
+                        "explained_hi": float(hi), "scale": a, "scale_used": a_used, "parameter": r.parameter,
                         "unit": r.unit, "probe": r.probe, "implied": implied, "in_range": r.lo <= implied <= r.hi,
                         "evidence": evidence, "failed_runs": r.failed_runs, "points_used": int(common.sum()),
-                        "moves": list(r.moves)})
+                        "resolved_points": resolved, "moves": list(r.moves)})
     ranking.sort(key=lambda d: -d["explained"])
     return ranking, chi2, common, weighted
 
@@ -252,12 +298,36 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     if not common.all():
         notes.append(f"left out (a candidate gave no number there): {', '.join(np.array(labels)[~common])}")
     by_effect = {r.effect: (weighted[r.effect], r.by_observable) for r in responses}
-    verdict, sentence, more = _verdict(ranking, by_effect, chi2, set(points.observable), base.name)
+    given = Given(set(zip(points.mixture, points.observable)), base_pred, mixtures,
+                  points.groupby("observable").sigma.median().to_dict())
+    verdict, sentence, more = _verdict(ranking, by_effect, chi2, given, base.name)
     return Diagnosis(base.name, resolution, ranking, triage(case, points), sentence, chi2, points, verdict,
                      notes + more)
 
 
-def _verdict(ranking, responses, chi2, measured, model):
+# typical lab errors, to weigh an observable nobody measured yet against the others when naming the
+# measurement that would separate two effects (ASSUMED: tap and bulk densities repeat to ~1 %,
+# angles of repose to ~1 deg)
+TYPICAL_SIGMA = {"bulk_pf": 0.006, "tap_pf": 0.006, "hausner_ratio": 0.015, "repose_deg": 1.0}
+
+
+@dataclass
+class Given:
+    """What the user gave and the model predicts: the measured (mixture, observable) points, the
+    model's predictions at every run point, the mixtures of the responses, and each measured
+    observable's typical sigma."""
+
+    measured: set
+    model: dict
+    mixtures: list
+    sigma: dict
+
+
+def _interval(r) -> str:
+    return f"{100 * r['explained']:.0f} % ({100 * r['explained_lo']:.0f}-{100 * r['explained_hi']:.0f} %)"
+
+
+def _verdict(ranking, responses, chi2, given: Given, model):
     notes = []
     if chi2 < CHI2_NOISE:
         return "within_noise", (f"{model} fits within the uncertainties (chi2/N = {chi2:.1f}): no effect is needed "
@@ -267,45 +337,71 @@ def _verdict(ranking, responses, chi2, measured, model):
         return "unexplained", (f"no candidate explains the misfit of {model} (chi2/N = {chi2:.1f}); the best, {best}, "
                                f"explains {100 * (ranking[0]['explained'] if ranking else 0):.0f} %"), notes
     top = ranking[0]
-    if len(ranking) > 1 and ranking[1]["explained"] > MIN_EXPLAINED:
-        second = ranking[1]
+    if top["resolved_points"] == 0:
+        return "unresolved", (f"{top['effect']} would explain {_interval(top)} of the misfit of {model}, but its "
+                              "response is within the runs' noise at every point (|R| < 2 SE): more replicates "
+                              "(--replicates) would resolve it"), notes
+    for second in ranking[1:]:
         a, b = responses[top["effect"]][0], responses[second["effect"]][0]
         cos = float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b))) if np.linalg.norm(a) and np.linalg.norm(b) else 0
-        if cos > COLLINEAR and top["explained"] - second["explained"] < 0.15:
-            which = _separating_observable(responses[top["effect"]][1], responses[second["effect"]][1], measured)
-            return "ambiguous", (f"{top['effect']} and {second['effect']} explain the misfit alike "
-                                 f"({100 * top['explained']:.0f} % and {100 * second['explained']:.0f} %; their responses "
-                                 f"are collinear on these data, cos = {cos:.2f}): these data cannot separate them; "
-                                 f"measuring {which} would"), notes
+        overlap = second["explained"] >= MIN_EXPLAINED and second["explained_hi"] >= top["explained_lo"]
+        alike = second["explained"] > MIN_EXPLAINED and cos > COLLINEAR and top["explained"] - second["explained"] < 0.15
+        if not (overlap or alike):
+            continue
+        why = ("their intervals overlap" if overlap else f"their responses are collinear on these data, cos = {cos:.2f}")
+        return "ambiguous", (f"{top['effect']} and {second['effect']} explain the misfit alike ({_interval(top)} and "
+                             f"{_interval(second)}; {why}): these data cannot separate them; "
+                             + _separating_measurement(top, second, responses, given)), notes
     unit = top["unit"] if top["unit"] != "1" else ""
     rng = "inside" if top["in_range"] else "OUTSIDE"
-    sentence = (f"{top['effect']} explains {100 * top['explained']:.0f} % of the misfit of {model}, mostly "
+    sentence = (f"{top['effect']} explains {_interval(top)} of the misfit of {model}, mostly "
                 f"{', '.join(top['evidence']) or 'spread over the points'}; implied {top['parameter']} "
                 f"{top['implied']:.3g} {unit}".rstrip() + f" ({rng} its physical range)")
     return "explained", sentence, notes
 
 
-def _separating_observable(full1, full2, measured):
-    best, score = None, -1.0
+def _separating_measurement(top, second, responses, given: Given) -> str:
+    """The measurement not given yet where the two effects, each at its fitted strength, predict
+    most differently (in units of the observable's typical error), with both predictions: how well
+    it must be known to tell them apart."""
+    from ..observables import display
+
+    best = None
     for o in DEM_OBSERVABLES:
-        a, b = full1[o], full2[o]
-        ok = np.isfinite(a) & np.isfinite(b)
-        if not ok.any():
+        full1, full2 = responses[top["effect"]][1].get(o), responses[second["effect"]][1].get(o)
+        if full1 is None or full2 is None:
             continue
-        scale = max(np.abs(a[ok]).max(), np.abs(b[ok]).max(), 1e-12)
-        s = float(np.abs(a[ok] - b[ok]).max() / scale) + (0.5 if o not in measured else 0.0)
-        if s > score:
-            best, score = o, s
-    names = {"hausner_ratio": "the bulk and the tap density (Hausner ratio)", "repose_deg": "the angle of repose",
+        for i, m in enumerate(given.mixtures):
+            if (m, o) in given.measured or (m, o) not in given.model or not (np.isfinite(full1[i]) and np.isfinite(full2[i])):
+                continue
+            if o == "hausner_ratio" and {(m, "bulk_pf"), (m, "tap_pf")} <= given.measured:
+                continue  # the two densities given are the Hausner ratio
+            v1 = given.model[(m, o)][0] + top["scale_used"] * full1[i]
+            v2 = given.model[(m, o)][0] + second["scale_used"] * full2[i]
+            score = abs(v1 - v2) / given.sigma.get(o, TYPICAL_SIGMA[o])
+            if best is None or score > best[0]:
+                best = (score, m, o, v1, v2)
+    if best is None:
+        return ("no measurement these runs predict that is not given already would (a new mixture or "
+                "observable would need runs of its own)")
+    _, m, o, v1, v2 = best
+    k, unit = display(o)
+    names = {"hausner_ratio": "the Hausner ratio (bulk and tap density)", "repose_deg": "the angle of repose",
              "bulk_pf": "the bulk (poured) density", "tap_pf": "the tap density"}
-    return names.get(best, best or "another observable")
+    return (f"measuring {names.get(o, o)} of {m} would: {top['effect']} predicts {k * v1:.3g}, "
+            f"{second['effect']} {k * v2:.3g} {unit}".rstrip()
+            + f", so it must be known to better than ±{k * abs(v1 - v2) / 4:.2g} {unit}".rstrip()
+            + " (the two 2 sigma apart)")
 
 
 def format_diagnosis(d: Diagnosis) -> str:
     lines = [f"diagnosis of {d.model} (resolution {d.resolution}); chi2/N of the model: {d.chi2_per_point:.1f}",
-             f"  {'effect':<20} {'explained':>9} {'implied':>12} {'unit':<6} {'range':<6} evidence"]
+             f"  {'effect':<24} {'explained':>9} {'68 % interval':>13} {'resolved':>8} {'implied':>12} {'unit':<6} "
+             f"{'range':<6} evidence"]
     for r in d.ranking:
-        lines.append(f"  {r['effect']:<20} {100 * r['explained']:>8.0f}% {r['implied']:>12.4g} {r['unit']:<6} "
+        band = f"{100 * r['explained_lo']:.0f}-{100 * r['explained_hi']:.0f} %"
+        lines.append(f"  {r['effect']:<24} {100 * r['explained']:>8.0f}% {band:>13} "
+                     f"{r['resolved_points']:>3}/{r['points_used']:<4} {r['implied']:>12.4g} {r['unit']:<6} "
                      f"{'in' if r['in_range'] else 'OUT':<6} {', '.join(r['evidence'])}")
     lines.append("")
     lines.append(d.sentence)
