@@ -207,3 +207,61 @@ def test_an_effect_whose_response_is_lost_in_the_noise_is_not_the_answer():
     verdict, sentence, _ = _verdict_of(ranking, [r], set(), {}, [])
     assert ranking[0]["explained"] > 0.9 and verdict == "unresolved"
     assert "within the runs' noise" in sentence and "--replicates" in sentence
+
+
+class _OutcomeRuns(_Res):
+    """Stand-in runs that say what each point ended in."""
+
+    def __init__(self, arched):
+        super().__init__()
+        self.arched = arched
+
+    def outcome(self, mixture, observable):
+        return "no_flow" if self.arched else "a number"
+
+
+def test_a_measured_no_flow_counts_for_the_effect_that_arches_the_funnel(tmp_path, monkeypatch):
+    """The issue's strong-cohesion twin: both funnels arched (no_flow measured), the bulk PFs fall
+    alike under cohesion and rolling resistance. Run at its implied strength, cohesion arches the
+    funnels and rolling resistance does not (it does not arch a funnel): the outcomes decide."""
+    d = tmp_path / "case"
+    shutil.copytree(DEM_CASE, d)
+    (d / "obs.csv").write_text("mixture,observable,value,uncertainty\n"
+                               "1:0,bulk_pf,0.570,0.002\n1:1,bulk_pf,0.588,0.002\n0:1,bulk_pf,0.575,0.002\n"
+                               "1:0,repose_deg,no_flow,\n0:1,repose_deg,no_flow,\n")
+    case = load_case(d, [d / "obs.csv"])
+    drop = {"1:0": 0.030, "1:1": 0.032, "0:1": 0.025}
+    calls = []
+
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+        calls.append(name)
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
+        mu = settings.effects.get("rolling_resistance", {}).get("coefficient", 0.1)
+        # per unit: cohesion 5e4 J/m3 and rolling 0.3 lower the PF alike (within 5 %)
+        shift = {m: dd * (k / 5e4 + 1.05 * (mu - 0.1) / 0.2) for m, dd in drop.items()}
+        pred = {(m, "bulk_pf"): (0.60 - shift[m], 0.002) for m in plan.get("tap", [])}
+        return pred, _OutcomeRuns(arched=k > 2e4)
+
+    monkeypatch.setattr(diag_mod, "predict", fake_sweep)
+    dg = diag_mod.diagnose(case, candidates=["cohesion", "rolling_resistance"])
+    by = {r["effect"]: r for r in dg.ranking}
+    assert by["cohesion"]["outcomes_against"] == 0 and by["rolling_resistance"]["outcomes_against"] == 2
+    assert "baseline+cohesion-implied" in calls and "baseline+rolling_resistance-implied" in calls
+    assert dg.verdict == "explained" and dg.sentence.startswith("cohesion explains"), dg.sentence
+    assert "measured outcomes (1:0 no_flow, 0:1 no_flow)" in dg.sentence
+    assert any("against the measured outcomes: rolling_resistance" in n for n in dg.notes)
+
+
+def test_a_model_that_fits_the_numbers_but_not_a_measured_outcome_is_not_within_the_noise(tmp_path, monkeypatch):
+    d = tmp_path / "case"
+    shutil.copytree(DEM_CASE, d)
+    (d / "obs.csv").write_text("mixture,observable,value,uncertainty\n1:0,bulk_pf,0.600,0.002\n"
+                               "0:1,bulk_pf,0.600,0.002\n0:1,repose_deg,no_flow,\n")
+    case = load_case(d, [d / "obs.csv"])
+
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+        return {(m, "bulk_pf"): (0.600, 0.002) for m in plan.get("tap", [])}, _OutcomeRuns(arched=False)
+
+    monkeypatch.setattr(diag_mod, "predict", fake_sweep)
+    dg = diag_mod.diagnose(case, candidates=["cohesion"])
+    assert dg.verdict == "unexplained" and "not the measured outcomes: 0:1 repose_deg a number" in dg.sentence

@@ -249,7 +249,7 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
         evidence = [labels[idx[i]] for i in np.argsort(-contrib)[:3] if contrib[i] > 0]
         ranking.append({"effect": r.effect, "explained": explained, "explained_lo": float(lo),
                         "explained_hi": float(hi), "scale": a, "scale_used": a_used, "parameter": r.parameter,
-                        "unit": r.unit, "probe": r.probe, "implied": implied, "in_range": r.lo <= implied <= r.hi,
+                        "unit": r.unit, "probe": r.probe, "now": r.now, "implied": implied, "in_range": r.lo <= implied <= r.hi,
                         "evidence": evidence, "failed_runs": r.failed_runs, "points_used": int(common.sum()),
                         "resolved_points": resolved, "moves": list(r.moves)})
     ranking.sort(key=lambda d: -d["explained"])
@@ -266,6 +266,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         if n not in EFFECTS:
             raise InputError(f"unknown effect {n!r} (known: {', '.join(EFFECTS)})", field="--candidates")
     meas = case.measurements
+    outcomes = meas[(meas.outcome.astype(str) != "") & meas.observable.isin(list(MEASURED_BY))]
     meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(MEASURED_BY))]
     if meas.empty:
         raise InputError("no measured bulk_pf, tap_pf or repose_deg to diagnose with", field="measurements")
@@ -297,12 +298,58 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     ranking, chi2, common, weighted = rank(points.residual.to_numpy(), points.sigma.to_numpy(), labels, responses)
     if not common.all():
         notes.append(f"left out (a candidate gave no number there): {', '.join(np.array(labels)[~common])}")
+    own_outcomes = []
+    if not outcomes.empty:
+        own_outcomes, more = judge_outcomes(base, ranking, outcomes, run)
+        notes += more
     by_effect = {r.effect: (weighted[r.effect], r.by_observable) for r in responses}
     given = Given(set(zip(points.mixture, points.observable)), base_pred, mixtures,
-                  points.groupby("observable").sigma.median().to_dict())
+                  points.groupby("observable").sigma.median().to_dict(), own_outcomes)
     verdict, sentence, more = _verdict(ranking, by_effect, chi2, given, base.name)
     return Diagnosis(base.name, resolution, ranking, triage(case, points), sentence, chi2, points, verdict,
                      notes + more)
+
+
+OUTCOME_CANDIDATES = 3  # how many of the best candidates are run at their implied strength
+
+
+def judge_outcomes(base, ranking, outcomes, run) -> tuple[list, list]:
+    """Outcomes are evidence (a funnel that arched, measured as ``no_flow``): the model and each of
+    the best candidates that explain a third or more are run at the outcome points, each at its
+    implied strength (capped at its physical range), and what their runs end in is compared with
+    the measurement. Adds ``outcomes`` (one dict per point) and ``outcomes_against`` to those
+    ranking entries; returns (the model's own outcomes as those dicts, notes)."""
+    from ..effects import EFFECTS
+
+    plan = plan_of(outcomes)
+    _, base_runs = run(base.settings, base.name, plan)
+    own = []
+    for r in outcomes.itertuples():
+        said = base_runs.outcome(r.mixture, r.observable)
+        own.append({"mixture": r.mixture, "observable": r.observable, "measured": r.outcome, "predicted": said,
+                    "agree": said == r.outcome})
+    notes = []
+    for entry in [e for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]:
+        eff = EFFECTS[entry["effect"]]
+        p = eff.parameter(entry["parameter"])
+        value = entry["now"] + entry["scale_used"] * (entry["probe"] - entry["now"])
+        if p.integer:
+            value = float(round(value))
+        values = {q.name: (value if q.name == p.name else eff.current_value(base.settings, q.name))
+                  for q in eff.parameters}
+        _, runs = run(eff.apply(base.settings, eff.validate(values)), f"{base.name}+{eff.name}-implied", plan)
+        said = []
+        for r in outcomes.itertuples():
+            predicted = runs.outcome(r.mixture, r.observable)
+            said.append({"mixture": r.mixture, "observable": r.observable, "measured": r.outcome,
+                         "predicted": predicted, "model": base_runs.outcome(r.mixture, r.observable),
+                         "agree": predicted == r.outcome})
+        entry["outcomes"], entry["outcomes_against"] = said, sum(not s["agree"] for s in said)
+        entry["implied_run"] = value
+        notes.append(f"{eff.name} at {p.name} = {value:.3g} {p.unit}: " + "; ".join(
+            f"{s['mixture']} {s['observable']} {s['predicted']} (measured {s['measured']}; {base.name}: {s['model']})"
+            for s in said))
+    return own, notes
 
 
 # typical lab errors, to weigh an observable nobody measured yet against the others when naming the
@@ -321,6 +368,7 @@ class Given:
     model: dict
     mixtures: list
     sigma: dict
+    outcomes: list = field(default_factory=list)  # the model's own runs at the measured outcomes
 
 
 def _interval(r) -> str:
@@ -329,6 +377,11 @@ def _interval(r) -> str:
 
 def _verdict(ranking, responses, chi2, given: Given, model):
     notes = []
+    missed = [o for o in given.outcomes if not o["agree"]]
+    if chi2 < CHI2_NOISE and missed:
+        return "unexplained", (f"{model} fits the numbers within the uncertainties (chi2/N = {chi2:.1f}) but not the "
+                               "measured outcomes: " + ", ".join(f"{o['mixture']} {o['observable']} {o['predicted']} "
+                                                                 f"(measured {o['measured']})" for o in missed)), notes
     if chi2 < CHI2_NOISE:
         return "within_noise", (f"{model} fits within the uncertainties (chi2/N = {chi2:.1f}): no effect is needed "
                                 "to explain these data"), notes
@@ -336,7 +389,21 @@ def _verdict(ranking, responses, chi2, given: Given, model):
         best = ranking[0]["effect"] if ranking else "none"
         return "unexplained", (f"no candidate explains the misfit of {model} (chi2/N = {chi2:.1f}); the best, {best}, "
                                f"explains {100 * (ranking[0]['explained'] if ranking else 0):.0f} %"), notes
-    top = ranking[0]
+    # a candidate whose runs at its implied strength contradict a measured outcome is out of the
+    # running, however much of the numbers it explains
+    against = [e for e in ranking if e.get("outcomes_against")]
+    pool = [e for e in ranking if not e.get("outcomes_against")]
+    if against:
+        said = "; ".join(f"{e['effect']} at its implied strength: " + ", ".join(
+            f"{o['mixture']} {o['predicted']} (measured {o['measured']})" for o in e["outcomes"] if not o["agree"])
+            for e in against)
+        notes.append(f"against the measured outcomes: {said}")
+        if not pool or pool[0]["explained"] < MIN_EXPLAINED:
+            return "unexplained", (f"no candidate explains the misfit of {model} and the measured outcomes together: "
+                                   f"{said}"), notes
+    top, ranking = pool[0], pool
+    lead = (f" ({', '.join(e['effect'] for e in against if e['explained'] > top['explained'])} explained more of the "
+            "numbers but not the measured outcomes)") if any(e["explained"] > top["explained"] for e in against) else ""
     if top["resolved_points"] == 0:
         return "unresolved", (f"{top['effect']} would explain {_interval(top)} of the misfit of {model}, but its "
                               "response is within the runs' noise at every point (|R| < 2 SE): more replicates "
@@ -357,7 +424,10 @@ def _verdict(ranking, responses, chi2, given: Given, model):
     sentence = (f"{top['effect']} explains {_interval(top)} of the misfit of {model}, mostly "
                 f"{', '.join(top['evidence']) or 'spread over the points'}; implied {top['parameter']} "
                 f"{top['implied']:.3g} {unit}".rstrip() + f" ({rng} its physical range)")
-    return "explained", sentence, notes
+    if top.get("outcomes"):
+        sentence += "; its runs there give the measured outcomes (" + ", ".join(
+            f"{o['mixture']} {o['measured']}" for o in top["outcomes"]) + ")"
+    return "explained", sentence + lead, notes
 
 
 def _separating_measurement(top, second, responses, given: Given) -> str:

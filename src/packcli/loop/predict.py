@@ -10,11 +10,25 @@ from ..dem.sweep import prediction_sem, run_sweep
 
 
 class Runs:
-    """The runs behind a prediction: all of them, and those that gave no number."""
+    """The runs behind a prediction: all of them, those that gave no number, and each point's
+    (mixture, experiment) statuses (what a run that gave no number ended in: no_flow, ...)."""
 
     def __init__(self, results):
         self.runs = [st for r in results for st in r.runs]
         self.failed = [st for r in results for st in r.failed]
+        self.by_point: dict = {}
+        for r in results:
+            for rendered, st in zip(r.planned, r.runs):
+                self.by_point.setdefault((rendered.meta["mixture"], rendered.meta["experiment"]), []).append(st)
+
+    def outcome(self, mixture: str, observable: str) -> str:
+        """What the runs at a point say as an outcome: the failure they all ended in (no_flow,
+        no_heap, ...), "a number" where one finished, "" where none ran."""
+        runs = self.by_point.get((mixture, MEASURED_BY[observable]), [])
+        if any(st.ok for st in runs):
+            return "a number"
+        failures = {st.failure or st.status for st in runs}
+        return failures.pop() if len(failures) == 1 else ", ".join(sorted(failures))
 
 
 def plan_of(points_or_meas) -> dict:
