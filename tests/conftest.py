@@ -129,3 +129,12 @@ def render_paper_run(runner, out, experiment, mixture):
                                "--resolution", "quick", "-o", str(out)])
     assert res.exit_code == 0, res.output
     return res.output, json.loads((out / "meta.json").read_text())
+
+
+@pytest.fixture
+def stand_in_runs(monkeypatch):
+    """diagnose with its runs replaced by arithmetic: the one queue it starts with runs nothing."""
+    from packcli.loop import diagnose as diag_mod
+
+    monkeypatch.setattr(diag_mod, "prefetch", lambda *a, **k: None)
+    return monkeypatch

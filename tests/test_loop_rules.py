@@ -46,7 +46,8 @@ def test_calibration_value_without_a_number_cannot_win(case, monkeypatch):
     assert any("counts as infeasible" in m for m in c.messages)
 
 
-def test_diagnose_weakens_a_probe_that_arches_the_funnel(case, monkeypatch):
+def test_diagnose_weakens_a_probe_that_arches_the_funnel(case, stand_in_runs):
+    monkeypatch = stand_in_runs
     # cohesion at its probe (5e4) arches the funnel; at 0.3 x probe it flows: the repose point is
     # measured there and the response taken per unit of cohesion, instead of being dropped
     calls = []
@@ -220,7 +221,8 @@ class _OutcomeRuns(_Res):
         return "no_flow" if self.arched else "a number"
 
 
-def test_a_measured_no_flow_counts_for_the_effect_that_arches_the_funnel(tmp_path, monkeypatch):
+def test_a_measured_no_flow_counts_for_the_effect_that_arches_the_funnel(tmp_path, stand_in_runs):
+    monkeypatch = stand_in_runs
     """The issue's strong-cohesion twin: both funnels arched (no_flow measured), the bulk PFs fall
     alike under cohesion and rolling resistance. Run at its implied strength, cohesion arches the
     funnels and rolling resistance does not (it does not arch a funnel): the outcomes decide."""
@@ -252,7 +254,8 @@ def test_a_measured_no_flow_counts_for_the_effect_that_arches_the_funnel(tmp_pat
     assert any("against the measured outcomes: rolling_resistance" in n for n in dg.notes)
 
 
-def test_a_model_that_fits_the_numbers_but_not_a_measured_outcome_is_not_within_the_noise(tmp_path, monkeypatch):
+def test_a_model_that_fits_the_numbers_but_not_a_measured_outcome_is_not_within_the_noise(tmp_path, stand_in_runs):
+    monkeypatch = stand_in_runs
     d = tmp_path / "case"
     shutil.copytree(DEM_CASE, d)
     (d / "obs.csv").write_text("mixture,observable,value,uncertainty\n1:0,bulk_pf,0.600,0.002\n"

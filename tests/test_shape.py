@@ -125,6 +125,7 @@ def test_shape_is_a_diagnose_candidate(dem_case, tmp_path):
 
     mp = pytest.MonkeyPatch()
     mp.setattr(diag_mod, "predict", stand_in)
+    mp.setattr(diag_mod, "prefetch", lambda *a, **k: None)  # the stand-in answers every run
     try:
         dg = diag_mod.diagnose(case, candidates=["shape", "cohesion"])
     finally:

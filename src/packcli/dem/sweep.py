@@ -299,27 +299,114 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
         return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
                              forecast_wall)
 
-    def one(r):
+    order = largest_first(rendered, prices)
+    done = _execute_pool([(r, runs_dir) for r in order], jobs, profile, timeout_s, force, cancel, on_event)
+    statuses.update({r.run_id: st for r, st in zip(order, done)})
+    return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
+                         forecast_wall)
+
+
+def _execute_pool(items, jobs, profile, timeout_s, force, cancel, on_event=None) -> list:
+    """Run (rendered, runs_dir) items, started in this order on ``jobs`` threads (each LIGGGHTS
+    its own process); their statuses in the items' order. Ctrl-C / SIGTERM stops every LIGGGHTS
+    of the pool (finished runs are already in place)."""
+    def one(item):
+        r, runs_dir = item
         return execute(r, runs_dir, profile=profile, timeout_s=timeout_s, force=force, read_results=read_results,
                        cancel=cancel)
 
+    out = [None] * len(items)
     pool = ThreadPoolExecutor(max_workers=max(1, int(jobs)))
     try:
-        futs = {pool.submit(one, r): r for r in largest_first(rendered, prices)}
-        for fut in as_completed(futs):
-            r = futs[fut]
-            st = fut.result()
-            statuses[r.run_id] = st
+        futs = {pool.submit(one, item): i for i, item in enumerate(items)}
+        for n, fut in enumerate(as_completed(futs), 1):
+            i = futs[fut]
+            out[i] = fut.result()
             if on_event:
-                on_event(r, st, len(statuses), len(rendered))
+                on_event(items[i][0], out[i], n, len(items))
     except BaseException:
-        # Ctrl-C / SIGTERM: stop every LIGGGHTS of this sweep; finished runs are already in place
         cancel.set()
         pool.shutdown(wait=True, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
-    return _write_tables(case, rendered, statuses, folder, version, experiments, resolution, model, t0, prices,
-                         forecast_wall)
+    return out
+
+
+@dataclass
+class QueueResult:
+    """Several sweeps run as one queue: each sweep's result, and how busy the cores were."""
+
+    sweeps: list  # SweepResult, one per request
+    jobs: int
+    wall_time_s: float
+    busy_s: float  # wall seconds of the runs that ran (not cached, not adopted)
+    ran: int
+
+    @property
+    def utilisation(self) -> float | None:
+        """Busy core-seconds over the cores' seconds while the queue ran (None: nothing ran)."""
+        return self.busy_s / (self.jobs * self.wall_time_s) if self.ran and self.wall_time_s > 0 else None
+
+
+def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, timeout_s=3600.0,
+              on_event=None) -> QueueResult:
+    """Sweeps of several models as one queue (issue #14: a diagnosis ran each candidate's sweep
+    after the last, each waiting for its slowest run while a core stood idle). ``requests``:
+    (settings, model, experiments, mixtures) tuples. Every run of every request is rendered and
+    priced first, then all of them run in one pool of ``jobs``, the dearest first; a deck two
+    requests share runs once and the other model's folder adopts it. Each model's folder gets its
+    tables as a sweep of its own would write them."""
+    from contextlib import ExitStack
+
+    profile = Profile.from_env(1)
+    try:
+        version = profile.version()
+    except Exception:  # binary missing: every run will record it as its failure
+        version = "unknown"
+    sweeps = []
+    for settings, model, experiments, mixtures in requests:
+        rendered = plan(case, experiments, mixtures, resolution=resolution, replicates=replicates, settings=settings,
+                        model=model, version=version)
+        folder = sweep_dir(case, model, resolution)
+        make_folder(folder / "runs")
+        sweeps.append((model, tuple(experiments), rendered, folder))
+    t0 = time.monotonic()
+    with ExitStack() as stack:
+        for folder in sorted({s[3] for s in sweeps}):  # one order for every queue: no two wait on each other
+            stack.enter_context(sweep_lock(folder))
+            for name in TABLE_COLUMNS:
+                if (folder / name).exists() or (folder / name).is_symlink():
+                    read_table(folder / name)
+        first, items = {}, []
+        for _, _, rendered, folder in sweeps:
+            runs_dir = folder / "runs"
+            others = other_models_runs(case, resolution, runs_dir)
+            for r in rendered:
+                if not is_done(runs_dir, r.run_id):
+                    adopt_finished(r, runs_dir, others)
+                if r.run_id not in first and not is_done(runs_dir, r.run_id):
+                    first[r.run_id] = runs_dir
+                    items.append((r, runs_dir))
+        prices, _, _ = price(case, [r for r, _ in items], profile)
+        order = {id(r): i for i, r in enumerate(largest_first([r for r, _ in items], prices))}
+        items.sort(key=lambda it: order[id(it[0])])
+        ran = _execute_pool(items, jobs, profile, timeout_s, False, threading.Event(), on_event)
+        busy = sum(st.wall_time_s for st in ran if not st.cached)
+        outcome = {r.run_id: st for (r, _), st in zip(items, ran)}
+        results = []
+        for model, experiments, rendered, folder in sweeps:
+            runs_dir = folder / "runs"
+            statuses = {}
+            for r in rendered:
+                if not is_done(runs_dir, r.run_id) and first.get(r.run_id) not in (None, runs_dir):
+                    adopt_finished(r, runs_dir, [first[r.run_id]])  # a deck another request ran
+                if is_done(runs_dir, r.run_id):
+                    statuses[r.run_id] = execute(r, runs_dir, profile=profile, read_results=read_results)  # cached
+                else:  # ran and failed in a way a sweep retries: its status, not a second run now
+                    statuses[r.run_id] = outcome[r.run_id]
+            results.append(_write_tables(case, rendered, statuses, folder, version, experiments, resolution, model,
+                                         t0, {}, None))
+    return QueueResult(results, int(jobs), time.monotonic() - t0, busy, len(ran))
 
 
 def largest_first(rendered, prices: dict) -> list:

@@ -41,7 +41,7 @@ import pandas as pd
 from ..constants import GRAVITY
 from ..dem.experiments import MEASURED_BY
 from ..errors import InputError
-from .predict import plan_of, predict
+from .predict import plan_of, predict, prefetch
 
 DEM_OBSERVABLES = tuple(MEASURED_BY)  # what the loop's runs predict
 COLLINEAR = 0.95
@@ -126,6 +126,17 @@ class Response:
         return np.zeros_like(self.at_points) if self.at_points_se is None else np.asarray(self.at_points_se, float)
 
 
+def probe_models(eff, base) -> list:
+    """(settings, name) of the models a candidate's response is measured with: the model with the
+    effect at its probe, and, for an effect whose switching-on changes more than its strength, at
+    its reference (no strength)."""
+    probe = {p.name: p.probe for p in eff.parameters}
+    out = [(eff.apply(base.settings, eff.validate(probe)), f"{base.name}+{eff.name}")]
+    if eff.reference:
+        out.append((eff.apply(base.settings, eff.validate(eff.reference)), f"{base.name}+{eff.name}-zero"))
+    return out
+
+
 def measure_response(eff, base, points, base_pred, mixtures, run, measured_observables) -> tuple[Response, list]:
     """Run the effect at its probe (and, where the probe gives no number at a point, at weaker
     strengths there; from its reference where switching it on changes more than its strength);
@@ -133,14 +144,14 @@ def measure_response(eff, base, points, base_pred, mixtures, run, measured_obser
     pname = eff.parameters[0].name
     probe = {p.name: p.probe for p in eff.parameters}
     plan = plan_of(points)
-    pred, res = run(eff.apply(base.settings, eff.validate(probe)), f"{base.name}+{eff.name}", plan)
+    models = probe_models(eff, base)
+    pred, res = run(*models[0], plan)
     failed, notes = sum(not s.ok for s in res.runs), []
     ref_pred = base_pred
     now = eff.reference[pname] if eff.reference else eff.current_value(base.settings, pname)
     if eff.reference:
         # the response is the effect's strength alone: measured from the effect at no strength
-        ref_pred, ref_res = run(eff.apply(base.settings, eff.validate(eff.reference)), f"{base.name}+{eff.name}-zero",
-                                plan)
+        ref_pred, ref_res = run(*models[1], plan)
         failed += sum(not s.ok for s in ref_res.runs)
         shift = []
         for o in measured_observables:
@@ -275,6 +286,11 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=replicates)
 
     mixtures = sorted(set(meas.mixture), key=list(case.mixtures).index)
+    # every run known before any runs, in one queue, the dearest first (issue #14: one candidate's
+    # sweep after another left a core idle while each waited for its slowest run)
+    queue = prefetch(case, [(base.settings, base.name, plan_of(meas))]
+                     + [(s, name, plan_of(meas)) for n in names for s, name in probe_models(EFFECTS[n], base)],
+                     resolution=resolution, jobs=jobs, replicates=replicates)
     base_pred, _ = run(base.settings, base.name, plan_of(meas))
     pts = []
     for r in meas.itertuples():
@@ -289,6 +305,9 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     # them gave a number (a run that failed or did not settle leaves its point out for all, so
     # no candidate looks better for having fewer points)
     responses, notes = [], []
+    if queue is not None and queue.ran:
+        notes.append(f"one queue: {queue.ran} runs on {queue.jobs} core(s) in {queue.wall_time_s / 60:.1f} min wall, "
+                     f"{queue.busy_s / 60:.1f} min of runs: the cores were {100 * queue.utilisation:.0f} % busy")
     for n in names:
         resp, more = measure_response(EFFECTS[n], base, points, base_pred, mixtures, run,
                                       sorted(set(meas.observable)))

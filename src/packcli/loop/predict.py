@@ -6,7 +6,7 @@ test may stand in for it with arithmetic."""
 from __future__ import annotations
 
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
-from ..dem.sweep import prediction_sem, run_sweep
+from ..dem.sweep import prediction_sem, run_queue, run_sweep
 
 
 class Runs:
@@ -52,6 +52,16 @@ def predictions_of(results) -> dict:
         if r.experiment == MEASURED_BY.get(r.observable) and r.value == r.value:
             out[(r.mixture, r.observable)] = (float(r.value), prediction_sem(r.sem, getattr(r, "within_sem", None)))
     return out
+
+
+def prefetch(case, requests, *, resolution: str, jobs: int, replicates):
+    """Run (or find cached) several models' plans as one queue, the dearest run first
+    (dem/sweep.py run_queue): ``requests`` are (settings, name, plan); predict then finds them
+    cached. Returns the queue's result (how busy the cores were)."""
+    order = list(case.mixtures)
+    expanded = [(settings, name, [exp], sorted(plan[exp], key=order.index)) for settings, name, plan in requests
+                for exp in sorted(plan, key=list(EXPERIMENTS).index)]
+    return run_queue(case, expanded, resolution=resolution, replicates=replicates, jobs=jobs)
 
 
 def predict(case, settings, name: str, plan: dict, *, resolution: str, jobs: int, replicates) -> tuple[dict, Runs]:
