@@ -268,3 +268,33 @@ def test_a_model_that_fits_the_numbers_but_not_a_measured_outcome_is_not_within_
     monkeypatch.setattr(diag_mod, "predict", fake_sweep)
     dg = diag_mod.diagnose(case, candidates=["cohesion"])
     assert dg.verdict == "unexplained" and "not the measured outcomes: 0:1 repose_deg a number" in dg.sentence
+
+
+def test_the_joint_fit_finds_two_hidden_effects_and_their_strengths():
+    """Two effects hidden at once (PSD width moves the PFs, adhesion the PFs the other way and the
+    angles): neither alone explains the residual; the bounded joint fit finds both at their
+    strengths, and the information criterion prefers the pair to either alone and to all three."""
+    R_w = np.array([0.020, 0.015, 0.010, 0.0, 0.0])   # bulk/tap PF up, no angle
+    R_a = np.array([-0.008, -0.006, -0.004, 3.0, 4.0])  # PF down, angles up
+    R_n = np.array([0.001, -0.002, 0.003, -0.5, 0.2])  # a third, unrelated candidate
+    residual = 1.5 * R_w + 0.6 * R_a
+    sigma = np.array([0.002, 0.002, 0.002, 0.5, 0.5])
+    rs = [_response("psd_width", R_w), _response("adhesion_eepa", R_a), _response("noise", R_n)]
+    common = np.ones(5, bool)
+    single, *_ = diag_mod.rank(residual, sigma, [f"p{i}" for i in range(5)], rs)
+    assert single[0]["explained"] < 0.9  # neither alone
+    combos = diag_mod.joint_fits(residual, sigma, rs, common)
+    best = combos[0]
+    assert sorted(best["effects"]) == ["adhesion_eepa", "psd_width"], combos[:3]
+    got = dict(zip(best["effects"], best["implied"]))
+    assert got["psd_width"] == pytest.approx(1.5, rel=0.3) and got["adhesion_eepa"] == pytest.approx(0.6, rel=0.3)
+    assert best["explained"] > 0.99
+    # every scale non-negative and inside the physical range (the responses' range ends at 10 x)
+    assert all(0 <= a <= 10 for c in combos for a in c["scales"])
+
+
+def test_the_joint_fit_keeps_each_effect_inside_its_range():
+    R = np.array([1.0, 1.0, 1.0, 1.0])
+    combos = diag_mod.joint_fits(5.0 * R, np.ones(4), [_response("a", R, hi=2.0)], np.ones(4, bool))
+    one = next(c for c in combos if c["effects"] == ["a"])
+    assert one["scales"] == [pytest.approx(2.0)] and one["explained"] == pytest.approx(1 - (3.0 / 5.0) ** 2)

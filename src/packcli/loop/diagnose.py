@@ -58,8 +58,9 @@ class Diagnosis:
     sentence: str
     chi2_per_point: float
     points: pd.DataFrame
-    verdict: str  # "explained" | "ambiguous" | "within_noise" | "unexplained"
+    verdict: str  # "explained" | "ambiguous" | "unresolved" | "within_noise" | "unexplained"
     notes: list = field(default_factory=list)
+    combinations: list = field(default_factory=list)  # joint_fits: several effects at once, best first
 
 
 WEAKER_PROBES = 2  # how many times a probe that gives no number somewhere is weakened there
@@ -200,6 +201,13 @@ def measure_response(eff, base, points, base_pred, mixtures, run, measured_obser
                     tuple(eff.moves), failed, np.array([per_unit_se(k) * abs(span) for k in measured])), notes
 
 
+def scale_cap(r) -> float:
+    """The largest multiple of a response its effect reaches inside its physical range: an effect
+    explains only what it does at a physical strength."""
+    edge = r.hi if r.probe >= r.now else r.lo
+    return max((edge - r.now) / (r.probe - r.now), 0.0) if r.probe != r.now else 0.0
+
+
 def _fit(rw, Rw, r):
     """The non-negative multiple of one weighted response that fits the weighted residual, and the
     share it explains with the fit capped at the physical range's edge; rows of ``rw``/``Rw`` may be
@@ -207,10 +215,7 @@ def _fit(rw, Rw, r):
     denom = np.sum(Rw * Rw, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         a = np.where(denom > 0, np.maximum(0.0, np.sum(Rw * rw, axis=-1) / np.where(denom > 0, denom, 1.0)), 0.0)
-    # an effect can explain only what it does inside its physical range: the fit is capped there
-    edge = r.hi if r.probe >= r.now else r.lo
-    a_max = (edge - r.now) / (r.probe - r.now) if r.probe != r.now else 0.0
-    a_used = np.minimum(a, max(a_max, 0.0))
+    a_used = np.minimum(a, scale_cap(r))
     tot = np.sum(rw * rw, axis=-1)
     with np.errstate(divide="ignore", invalid="ignore"):
         explained = np.where(tot > 0, 1.0 - np.sum((rw - a_used[..., None] * Rw) ** 2, axis=-1) / np.where(
@@ -265,6 +270,43 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
                         "resolved_points": resolved, "moves": list(r.moves)})
     ranking.sort(key=lambda d: -d["explained"])
     return ranking, chi2, common, weighted
+
+
+MAX_COMBINED = 3  # effects fitted together at most (the points of a diagnosis are few)
+
+
+def joint_fits(residual, sigma, responses: list, common) -> list:
+    """Several effects at once: the weighted residual fitted with every non-negative combination
+    of up to MAX_COMBINED candidates' responses, each capped at its physical range (bounded linear
+    least squares, scipy's lsq_linear), on the common points; the combinations compared by the
+    Akaike information criterion with the small-sample correction, AICc = chi^2 + 2k +
+    2k(k+1)/(n-k-1) (Burnham & Anderson, Model Selection and Multimodel Inference, 2002), k the
+    effects fitted. Returns dicts best first: effects, their scales and implied values, explained,
+    chi2, aicc (the empty combination is the model as it is)."""
+    from itertools import combinations
+
+    from scipy.optimize import lsq_linear
+
+    w = 1.0 / np.asarray(sigma, float)[common]
+    rw = np.asarray(residual, float)[common] * w
+    n, tot = len(rw), float(rw @ rw)
+    usable = [r for r in responses if np.any(r.at_points[common] != 0) and scale_cap(r) > 0]
+    out = []
+    for k in range(0, min(MAX_COMBINED, len(usable), max(n - 2, 0)) + 1):
+        for combo in combinations(usable, k):
+            if k:
+                A = np.column_stack([r.at_points[common] * w for r in combo])
+                fit = lsq_linear(A, rw, bounds=(np.zeros(k), np.array([scale_cap(r) for r in combo])), method="bvls")
+                scales, chi2 = fit.x, float(np.sum((rw - A @ fit.x) ** 2))
+            else:
+                scales, chi2 = np.zeros(0), tot
+            aicc = chi2 + 2 * k + (2 * k * (k + 1) / (n - k - 1) if n - k - 1 > 0 else math.inf)
+            out.append({"effects": [r.effect for r in combo], "scales": [float(a) for a in scales],
+                        "implied": [float(r.now + a * (r.probe - r.now)) for r, a in zip(combo, scales)],
+                        "parameters": [r.parameter for r in combo], "units": [r.unit for r in combo],
+                        "explained": 1.0 - chi2 / tot if tot > 0 else 0.0, "chi2": chi2, "aicc": aicc})
+    out.sort(key=lambda d: d["aicc"])
+    return out
 
 
 def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None):
@@ -325,8 +367,19 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     given = Given(set(zip(points.mixture, points.observable)), base_pred, mixtures,
                   points.groupby("observable").sigma.median().to_dict(), own_outcomes)
     verdict, sentence, more = _verdict(ranking, by_effect, chi2, given, base.name)
+    combos = joint_fits(points.residual.to_numpy(), points.sigma.to_numpy(), responses, common)
+    best = combos[0] if combos else None
+    if best and len(best["effects"]) > 1 and verdict not in ("within_noise",):
+        sentence += (f". Together, by AICc: {combination_text(best)} explain {100 * best['explained']:.0f} % "
+                     f"(AICc {best['aicc']:.1f}; the best single effect "
+                     f"{min((c['aicc'] for c in combos if len(c['effects']) == 1), default=math.nan):.1f})")
     return Diagnosis(base.name, resolution, ranking, triage(case, points), sentence, chi2, points, verdict,
-                     notes + more)
+                     notes + more, combos)
+
+
+def combination_text(c) -> str:
+    return " + ".join(f"{e} ({p} {v:.3g}{' ' + u if u != '1' else ''})"
+                      for e, p, v, u in zip(c["effects"], c["parameters"], c["implied"], c["units"]))
 
 
 OUTCOME_CANDIDATES = 3  # how many of the best candidates are run at their implied strength
@@ -492,6 +545,10 @@ def format_diagnosis(d: Diagnosis) -> str:
         lines.append(f"  {r['effect']:<24} {100 * r['explained']:>8.0f}% {band:>13} "
                      f"{r['resolved_points']:>3}/{r['points_used']:<4} {r['implied']:>12.4g} {r['unit']:<6} "
                      f"{'in' if r['in_range'] else 'OUT':<6} {', '.join(r['evidence'])}")
+    if d.combinations:
+        lines.append("  several at once (best by AICc):")
+        for c in d.combinations[:3]:
+            lines.append(f"    AICc {c['aicc']:>8.1f}  {100 * c['explained']:>4.0f} %  {combination_text(c) or '(the model as it is)'}")
     lines.append("")
     lines.append(d.sentence)
     lines += [f"note: {n}" for n in d.notes]
@@ -516,4 +573,5 @@ def diagnosis_figure(d: Diagnosis):
 def to_document(d: Diagnosis) -> dict:
     return {"model": d.model, "resolution": d.resolution, "verdict": d.verdict, "sentence": d.sentence,
             "chi2_per_point": d.chi2_per_point, "ranking": d.ranking, "triage": d.triage, "notes": d.notes,
+            "combinations": d.combinations,
             "points": d.points.to_dict(orient="records")}
