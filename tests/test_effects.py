@@ -236,3 +236,39 @@ def test_an_effect_that_sets_a_side_it_does_not_name_is_refused():
     leaky = Leaky("leaky", "sets the walls too", ("repose_deg",), (Parameter("x", "1", 0.0, 1.0, 0.5, "x"),))
     with pytest.raises(ValueError, match="effect leaky sets the walls side of coefficientRollingFriction"):
         pair_properties(load_case(DEM_CASE).dem.contact, [(leaky, {"x": 0.5})])
+
+
+def test_a_case_may_choose_another_model_form_of_a_term(case_dir):
+    """[dem.contact] rolling_model / cohesion_model: the same physics in another LIGGGHTS model
+    (the independent twins of issue #14), for terms an effect switches on; a name outside the
+    measured ones is one line, and against a model an effect needs it is refused."""
+    from packcli.case.dem_table import with_contact
+
+    case = load_case(case_dir)
+    s = with_contact(case.dem, {"rolling_model": "epsd2", "cohesion_model": "sjkr2"}, file="case.toml",
+                     field="dem.contact")
+    s = EFFECTS["cohesion"].apply(s, {"cohesion_energy_density": 5e4})
+    deck = render(build_setup(case, "0:1", "tap", resolution="quick", settings=s), "3.8.0").files["in.deck"].decode()
+    assert "model hertz tangential history cohesion sjkr2 rolling_friction epsd2" in deck
+    plain = EFFECTS["cohesion"].apply(case.dem, {"cohesion_energy_density": 5e4})
+    deck = render(build_setup(case, "0:1", "tap", resolution="quick", settings=plain), "3.8.0").files["in.deck"].decode()
+    assert "cohesion sjkr rolling_friction cdt" in deck
+    with pytest.raises(InputError, match=r"dem.contact.rolling_model: must be one of cdt, epsd2 \(got 'epsd'\)"):
+        with_contact(case.dem, {"rolling_model": "epsd"}, file="case.toml", field="dem.contact")
+    with pytest.raises(InputError, match="must be a string"):
+        with_contact(case.dem, {"rolling_model": 2}, file="case.toml", field="dem.contact")
+    eepa = EFFECTS["adhesion_eepa"].apply(with_contact(case.dem, {"rolling_model": "cdt"}, file="case.toml",
+                                                       field="dem.contact"), {"surface_energy": 1e-3})
+    with pytest.raises(InputError, match="adhesion_eepa needs rolling epsd2, the case chose rolling cdt"):
+        build_setup(case, "0:1", "tap", resolution="quick", settings=eepa)
+
+
+def test_a_model_file_may_choose_the_model_form_and_writes_it_back(case_dir):
+    from packcli.dem.models import model_text
+
+    (case_dir / "models").mkdir(exist_ok=True)
+    (case_dir / "models" / "other.toml").write_text('[model]\n[contact]\nrolling_model = "epsd2"\nfriction = 0.4\n')
+    m = load_model(load_case(case_dir), "other")
+    assert m.settings.contact.rolling_model == "epsd2" and m.contact == {"rolling_model": "epsd2", "friction": 0.4}
+    (case_dir / "models" / "again.toml").write_text(model_text("x", {}, m.contact))
+    assert load_model(load_case(case_dir), "again").contact == m.contact

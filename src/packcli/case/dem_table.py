@@ -89,9 +89,22 @@ class Contact:
     poisson_ratio: float = 0.3
     restitution: float = 0.5
     friction: float = 0.5
+    # which LIGGGHTS model a term takes where an effect switches it on (None: the effect's own;
+    # dem/contact.py MODEL_CHOICES): another model form of the same physics, e.g. for twins the
+    # candidates did not make (issue #14)
+    rolling_model: str | None = None
+    cohesion_model: str | None = None
 
     RANGES = {"youngs_modulus_pa": (1e4, 1e12), "poisson_ratio": (0.0, 0.49), "restitution": (0.05, 0.99),
               "friction": (0.0, 2.0)}
+    # [dem.contact] key -> (the contact line's term, the models a case may choose for it): measured
+    # to run and settle with LIGGGHTS 3.8 here (shared/liggghts-notes.md: off the fast path, 9-23 %
+    # dearer); epsd and epsd3 need properties packcli does not set
+    MODEL_CHOICES = {"rolling_model": ("rolling", ("cdt", "epsd2")), "cohesion_model": ("attraction", ("sjkr", "sjkr2"))}
+
+    def chosen_models(self) -> dict:
+        """term -> the model the case chose for it."""
+        return {term: getattr(self, key) for key, (term, _) in self.MODEL_CHOICES.items() if getattr(self, key)}
 
 
 def contact_keys() -> dict:
@@ -105,9 +118,16 @@ def with_contact(settings: "DemSettings", table: dict, *, file, field: str) -> "
     """``settings`` with a [dem.contact] (or a model's [contact]) table applied: base physics keys
     replace the contact's, effect keys set that effect's values; unknown keys are errors."""
     owned = contact_keys()
-    v.check_keys(table, set(Contact.RANGES) | set(owned), file=file, field=field)
+    v.check_keys(table, set(Contact.RANGES) | set(Contact.MODEL_CHOICES) | set(owned), file=file, field=field)
     base = {k: v.get_number(table, k, file=file, field=field, lo=lo, hi=hi)
             for k, (lo, hi) in Contact.RANGES.items() if k in table}
+    for key, (_, allowed) in Contact.MODEL_CHOICES.items():
+        if key in table:
+            name = v.get_str(table, key, file=file, field=field)
+            if name not in allowed:
+                raise InputError(f"must be one of {', '.join(allowed)} (got {name!r})", file=file,
+                                 field=f"{field}.{key}" if field else key)
+            base[key] = name
     settings = replace(settings, contact=replace(settings.contact, **base))
     per_effect: dict = {}
     for key, (eff, pname) in owned.items():

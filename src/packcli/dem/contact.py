@@ -19,9 +19,11 @@ BASE_TERMS = {"normal": "hertz", "tangential": "history"}
 SIDES = ("particles", "walls", "plate")  # the sides of a per-pair property (effects.Pair, Effect.surfaces)
 
 
-def contact_model(on) -> dict:
+def contact_model(on, chosen: dict | None = None) -> dict:
     """term -> model for the effects that are on ((effect, values) pairs); two effects asking
-    different models of one term is an error of the model that combines them."""
+    different models of one term is an error of the model that combines them. ``chosen``: term ->
+    the model the case chose ([dem.contact] rolling_model, cohesion_model), for a term an effect
+    switched on; against a model another effect needs it is an error too."""
     terms, set_by, asked, asked_by = dict(BASE_TERMS), {}, {}, {}
     for eff, values in on:
         for term, model in eff.contact_terms(values).items():
@@ -35,6 +37,12 @@ def contact_model(on) -> dict:
                                  "be combined in one model", field="effects")
             asked[term], asked_by[term] = model, eff.name
     for term, model in asked.items():
+        if term in terms:
+            terms[term] = model
+    for term, model in (chosen or {}).items():
+        if term in asked and asked[term] != model:
+            raise InputError(f"{asked_by[term]} needs {term} {asked[term]}, the case chose {term} {model}: they cannot "
+                             "be combined in one model", field="dem.contact")
         if term in terms:
             terms[term] = model
     return terms

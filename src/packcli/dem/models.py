@@ -70,10 +70,11 @@ def load_model(case, name: str = "baseline") -> ModelFile:
         effects[ename] = eff.validate(values, file=f, field="effects")
         settings = eff.apply(settings, effects[ename])
     try:  # effects that need different models of one term of the contact line cannot be combined
-        contact_model(settings.effects_on())
+        contact_model(settings.effects_on(), settings.contact.chosen_models())
     except InputError as exc:
         raise InputError(exc.detail, file=f, field="effects") from None
-    return ModelFile(name, settings, effects, desc, path, {k: float(x) for k, x in contact.items()})
+    return ModelFile(name, settings, effects, desc, path,
+                     {k: x if isinstance(x, str) else float(x) for k, x in contact.items()})
 
 
 def model_text(description: str, effects: dict, contact: dict | None = None, comments=()) -> str:
@@ -88,7 +89,7 @@ def model_text(description: str, effects: dict, contact: dict | None = None, com
     lines += ["[model]", f"description = {json.dumps(description, ensure_ascii=True)}"]
     if contact:
         lines.append("[contact]")
-        lines += [f"{k} = {float(x)!r}" for k, x in contact.items()]
+        lines += [f"{k} = {json.dumps(x) if isinstance(x, str) else repr(float(x))}" for k, x in contact.items()]
     for name, values in effects.items():
         lines.append(f"[effects.{name}]")
         lines += [f"{k} = {float(x)!r}" for k, x in values.items()]

@@ -328,7 +328,7 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
                          f"{s.max_particle_steps:.3g}: lower dem.max_settle_time_s, a stiffer time step (E) or the "
                          "resolution, or raise the limit", file=str(case.file), field="dem.max_particle_steps")
     on = s.effects_on()
-    terms = contact_model(on)
+    terms = contact_model(on, s.contact.chosen_models())
     model = dict(contact_line=contact_line(terms), terms=terms, pairs=pair_properties(s.contact, on, plate),
                  fx={eff.name: eff.deck_values(values, s) for eff, values in on},
                  fragments=_fragments(on))
