@@ -15,8 +15,10 @@ pytestmark = pytest.mark.liggghts
 TWINS = {
     # hidden effect: (truth model file, calibrate on, validate on)
     "cohesion": ("[effects.cohesion]\ncohesion_energy_density = 6e4\n", "bulk_pf", ("tap_pf", "repose_deg")),
-    "rolling_resistance": ("[effects.rolling_resistance]\ncoefficient = 0.4\n", "repose_deg", ("bulk_pf", "tap_pf")),
 }
+# The same-code rolling twin (rolling 0.4, calibrated on repose_deg) gave way to the independent
+# twins (tests/test_independent_twins.py: rolling by epsd2 against the cdt candidate), which ask
+# diagnose the harder question in a third of the time; this one keeps calibrate end to end.
 
 
 @pytest.fixture

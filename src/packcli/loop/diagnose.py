@@ -404,7 +404,8 @@ def judge_outcomes(base, ranking, outcomes, run) -> tuple[list, list]:
     for entry in [e for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]:
         eff = EFFECTS[entry["effect"]]
         p = eff.parameter(entry["parameter"])
-        value = entry["now"] + entry["scale_used"] * (entry["probe"] - entry["now"])
+        # capped at the range's edge: now + cap x (probe - now) may land a rounding past it
+        value = min(max(entry["now"] + entry["scale_used"] * (entry["probe"] - entry["now"]), p.lo), p.hi)
         if p.integer:
             value = float(round(value))
         values = {q.name: (value if q.name == p.name else eff.current_value(base.settings, q.name))
