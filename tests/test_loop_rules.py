@@ -298,3 +298,25 @@ def test_the_joint_fit_keeps_each_effect_inside_its_range():
     combos = diag_mod.joint_fits(5.0 * R, np.ones(4), [_response("a", R, hi=2.0)], np.ones(4, bool))
     one = next(c for c in combos if c["effects"] == ["a"])
     assert one["scales"] == [pytest.approx(2.0)] and one["explained"] == pytest.approx(1 - (3.0 / 5.0) ** 2)
+
+
+def test_an_effect_run_at_its_implied_strength_stays_inside_its_range(case):
+    """At the range's edge, now + cap x (probe - now) lands a rounding past it (rolling 0.1 ->
+    1.0000000000000002 for a cap of 4.5 probes): the run must be at the edge, not refused as
+    input outside the physical range (measured: it stopped a diagnosis with exit status 2)."""
+    import pandas as pd
+
+    from packcli.dem.models import load_model
+
+    seen = []
+
+    def run(settings, name, plan):
+        seen.append(settings.effects.get("rolling_resistance", {}).get("coefficient"))
+        return {}, _OutcomeRuns(arched=False)
+
+    entry = {"effect": "rolling_resistance", "parameter": "coefficient", "now": 0.1, "probe": 0.3,
+             "scale_used": diag_mod.scale_cap(_response("x", [1.0], now=0.1, probe=0.3, lo=0.0, hi=1.0)),
+             "explained": 0.9}
+    outcomes = pd.DataFrame([{"mixture": "0:1", "observable": "repose_deg", "outcome": "no_flow"}])
+    own, notes = diag_mod.judge_outcomes(load_model(case, "baseline"), [entry], outcomes, run)
+    assert seen[-1] == 1.0 and entry["outcomes_against"] == 1 and own[0]["predicted"] == "a number"
