@@ -9,6 +9,7 @@ switched on by the particles' effect meets 0 there). A funnel plate of its own
 ([dem.repose] plate_*) keeps its values under all three."""
 
 from .base import Effect, Parameter
+from .rolling_resistance import RollingResistance
 
 
 class WallFriction(Effect):
@@ -23,9 +24,8 @@ class WallFriction(Effect):
         return {"coefficientFriction": (None, values["coefficient"])}
 
 
-class WallRollingResistance(Effect):
-    def contact_terms(self, values):
-        return {"rolling": "cdt"}
+class WallRollingResistance(RollingResistance):
+    """The same torque model (its contact term) on the walls' side of the property."""
 
     def pair_values(self, values):
         return {"coefficientRollingFriction": (None, values["coefficient"])}
