@@ -236,8 +236,9 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
     the physical range; explained = 1 - |r - a R|^2_w / |r|^2_w. Its interval: the 16-84 %
     spread (about the median, placed about the estimate) of draws that add to the residual a
     normal error of its sigma and to every response one of its SE (the same residual draws for
-    every candidate); a response is resolved at the points where |R| > 2 SE. Returns (ranking best first, chi2/N on the common points, the
-    common-point mask, effect -> weighted response there)."""
+    every candidate); a response is resolved at the points where |R| > 2 SE. Returns (ranking
+    best first, chi2/N on the common points, the common-point mask, effect -> weighted response
+    there)."""
     residual, sigma = np.asarray(residual, float), np.asarray(sigma, float)
     w = 1.0 / sigma
     rw = residual * w
