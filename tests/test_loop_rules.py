@@ -314,9 +314,12 @@ def test_an_effect_run_at_its_implied_strength_stays_inside_its_range(case):
         seen.append(settings.effects.get("rolling_resistance", {}).get("coefficient"))
         return {}, _OutcomeRuns(arched=False)
 
-    entry = {"effect": "rolling_resistance", "parameter": "coefficient", "now": 0.1, "probe": 0.3,
-             "scale_used": diag_mod.scale_cap(_response("x", [1.0], now=0.1, probe=0.3, lo=0.0, hi=1.0)),
-             "explained": 0.9}
+    # a residual asking for more rolling than the range allows (6 probes, the cap 4.5): capped at its edge
+    R = np.array([0.01, 0.02])
+    ranking, *_ = diag_mod.rank(6 * R, np.full(2, 0.001), ["p", "q"], [
+        diag_mod.Response("rolling_resistance", "coefficient", "1", 0.0, 1.0, 0.1, 0.3, R, {})])
+    entry = ranking[0]
+    assert entry["implied"] > 1.0  # the fit asks for more than the range: the cap is what is run
     outcomes = pd.DataFrame([{"mixture": "0:1", "observable": "repose_deg", "outcome": "no_flow"}])
     own, notes = diag_mod.judge_outcomes(load_model(case, "baseline"), [entry], outcomes, run)
     assert seen[-1] == 1.0 and entry["outcomes_against"] == 1 and own[0]["predicted"] == "a number"

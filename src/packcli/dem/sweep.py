@@ -179,9 +179,7 @@ def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default"
         raise InputError(f"must be local or dask (got {executor!r})", field="--executor")
     make_folder(runs_dir)
     with sweep_lock(folder):
-        for name in TABLE_COLUMNS:  # the tables this sweep will update must be readable before it runs
-            if (folder / name).exists() or (folder / name).is_symlink():
-                read_table(folder / name)
+        check_tables(folder)
         prices, _, _ = price(case, rendered, profile)
         return _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model,
                            jobs, force, timeout_s, on_event, executor, scheduler, prices)
@@ -374,9 +372,7 @@ def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, 
     with ExitStack() as stack:
         for folder in sorted({s[3] for s in sweeps}):  # one order for every queue: no two wait on each other
             stack.enter_context(sweep_lock(folder))
-            for name in TABLE_COLUMNS:
-                if (folder / name).exists() or (folder / name).is_symlink():
-                    read_table(folder / name)
+            check_tables(folder)
         first, items = {}, []
         for _, _, rendered, folder in sweeps:
             runs_dir = folder / "runs"
@@ -451,6 +447,13 @@ WITHIN_SUFFIX = "_within_se"  # runs.csv: a result's own standard error (Experim
 TABLE_COLUMNS = {"runs.csv": ("experiment", "mixture"),
                  "results.csv": ("mixture", "experiment", "observable", "value", "sem", "n", "n_failed")}
 TABLE_CAP = 256 << 20  # a runs table of 100,000 runs is about 30 MB
+
+
+def check_tables(folder: Path):
+    """The tables a sweep will update must be readable before it runs (one InputError if not)."""
+    for name in TABLE_COLUMNS:
+        if (folder / name).exists() or (folder / name).is_symlink():
+            read_table(folder / name)
 
 
 def read_table(path: Path) -> pd.DataFrame:

@@ -256,6 +256,9 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
         weighted[r.effect] = Rw
         a, a_used, explained = (float(x) for x in _fit(rw_c, Rw, r))
         implied = r.now + a * (r.probe - r.now)
+        # the strength the capped fit stands for, kept inside the range (now + cap x (probe - now)
+        # may land a rounding past its edge): where judge_outcomes runs the effect
+        used = min(max(r.now + a_used * (r.probe - r.now), min(r.lo, r.hi)), max(r.lo, r.hi))
         Rw_draws = Rw + rng.standard_normal((BOOTSTRAP_DRAWS, len(Rw))) * se * w[common]
         # the draws' spread about their median, put about the estimate: noise added to a residual
         # lowers what any fit explains, so the draws themselves sit low
@@ -266,7 +269,7 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
         evidence = [labels[idx[i]] for i in np.argsort(-contrib)[:3] if contrib[i] > 0]
         ranking.append({"effect": r.effect, "explained": explained, "explained_lo": float(lo),
                         "explained_hi": float(hi), "scale": a, "scale_used": a_used, "parameter": r.parameter,
-                        "unit": r.unit, "probe": r.probe, "now": r.now, "implied": implied, "in_range": r.lo <= implied <= r.hi,
+                        "unit": r.unit, "probe": r.probe, "now": r.now, "implied": implied, "strength_used": used, "in_range": r.lo <= implied <= r.hi,
                         "evidence": evidence, "failed_runs": r.failed_runs, "points_used": int(common.sum()),
                         "resolved_points": resolved, "moves": list(r.moves)})
     ranking.sort(key=lambda d: -d["explained"])
@@ -394,35 +397,32 @@ def judge_outcomes(base, ranking, outcomes, run) -> tuple[list, list]:
     ranking entries; returns (the model's own outcomes as those dicts, notes)."""
     from ..effects import EFFECTS
 
+    def said(runs):
+        out = []
+        for r in outcomes.itertuples():
+            predicted = runs.outcome(r.mixture, r.observable)
+            out.append({"mixture": r.mixture, "observable": r.observable, "measured": r.outcome,
+                        "predicted": predicted, "agree": predicted == r.outcome})
+        return out
+
     plan = plan_of(outcomes)
     _, base_runs = run(base.settings, base.name, plan)
-    own = []
-    for r in outcomes.itertuples():
-        said = base_runs.outcome(r.mixture, r.observable)
-        own.append({"mixture": r.mixture, "observable": r.observable, "measured": r.outcome, "predicted": said,
-                    "agree": said == r.outcome})
-    notes = []
+    own, notes = said(base_runs), []
     for entry in [e for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]:
         eff = EFFECTS[entry["effect"]]
         p = eff.parameter(entry["parameter"])
-        # capped at the range's edge: now + cap x (probe - now) may land a rounding past it
-        value = min(max(entry["now"] + entry["scale_used"] * (entry["probe"] - entry["now"]), p.lo), p.hi)
+        value = entry["strength_used"]
         if p.integer:
             value = float(round(value))
         values = {q.name: (value if q.name == p.name else eff.current_value(base.settings, q.name))
                   for q in eff.parameters}
         _, runs = run(eff.apply(base.settings, eff.validate(values)), f"{base.name}+{eff.name}-implied", plan)
-        said = []
-        for r in outcomes.itertuples():
-            predicted = runs.outcome(r.mixture, r.observable)
-            said.append({"mixture": r.mixture, "observable": r.observable, "measured": r.outcome,
-                         "predicted": predicted, "model": base_runs.outcome(r.mixture, r.observable),
-                         "agree": predicted == r.outcome})
-        entry["outcomes"], entry["outcomes_against"] = said, sum(not s["agree"] for s in said)
+        mine = said(runs)
+        entry["outcomes"], entry["outcomes_against"] = mine, sum(not s["agree"] for s in mine)
         entry["implied_run"] = value
         notes.append(f"{eff.name} at {p.name} = {value:.3g} {p.unit}: " + "; ".join(
-            f"{s['mixture']} {s['observable']} {s['predicted']} (measured {s['measured']}; {base.name}: {s['model']})"
-            for s in said))
+            f"{s['mixture']} {s['observable']} {s['predicted']} (measured {s['measured']}; {base.name}: "
+            f"{o['predicted']})" for s, o in zip(mine, own)))
     return own, notes
 
 
