@@ -150,6 +150,13 @@ def test_missing_model_option_is_a_usage_error(runner):
      "is not LO,HI", 2),
     (["calibrate", str(DATA / "dem_case"), "--add", "cohesion", "--on", "repose_deg", "--bounds", "1e4,1e9"],
      "--bounds: bounds must be positive and lie in the physical range 0..1e+06", 2),
+    # several effects fitted together: enough points for their parameters, each its own default range
+    (["calibrate", str(DATA / "dem_case"), "--add", "cohesion,rolling_resistance", "--on", "repose_deg"],
+     "--on: 2 effects need at least 2 calibration points; the measured repose_deg give 1", 2),
+    (["calibrate", str(DATA / "dem_case"), "--add", "cohesion,rolling_resistance", "--on", "tap_pf", "--bounds",
+      "1e4,5e4"], "--bounds: --bounds sets one effect's range; with several effects each searches its own", 2),
+    (["calibrate", str(DATA / "dem_case"), "--add", "cohesion,cohesion", "--on", "tap_pf"],
+     "'cohesion' is given twice", 2),
 ])
 def test_dem_command_errors(runner, tmp_path, args, expect, code):
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]

@@ -1,6 +1,7 @@
 """Rules of the loop that no real run can provoke on demand: the DEM sweeps are replaced by a
 stand-in whose answers are known, to check what calibrate and diagnose do with them."""
 
+import math
 import shutil
 
 import numpy as np
@@ -41,8 +42,8 @@ def test_calibration_value_without_a_number_cannot_win(case, monkeypatch):
 
     monkeypatch.setattr(cal_mod, "predict", fake_sweep)
     c = cal_mod.calibrate(case, "baseline", "cohesion", ["repose_deg"], bounds=(1e4, 5e5), max_evals=12)
-    assert c.value < 2e5
-    assert c.value > 1e5  # it still goes as far as the runs allow (the angle is best near 2e5)
+    assert c.fitted[0].value < 2e5
+    assert c.fitted[0].value > 1e5  # it still goes as far as the runs allow (the angle is best near 2e5)
     assert any("counts as infeasible" in m for m in c.messages)
 
 
@@ -323,3 +324,113 @@ def test_an_effect_run_at_its_implied_strength_stays_inside_its_range(case):
     outcomes = pd.DataFrame([{"mixture": "0:1", "observable": "repose_deg", "outcome": "no_flow"}])
     own, notes = diag_mod.judge_outcomes(load_model(case, "baseline"), [entry], outcomes, run)
     assert seen[-1] == 1.0 and entry["outcomes_against"] == 1 and own[0]["predicted"] == "a number"
+
+
+# ---------------------------------------------------------------- several effects calibrated together
+TRUE = {"cohesion": 2e4, "rolling_resistance": 0.2}
+WEIGHT = {"1:0": 1.0, "1:1": 0.6, "0:1": 0.3}  # how strongly each mixture feels cohesion (fines-rich most)
+
+
+def _strengths(settings):
+    return (settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0),
+            settings.effects.get("rolling_resistance", {}).get("coefficient", 0.0))
+
+
+def _sweep_of(predict_at):
+    """A stand-in sweep: bulk PF and heap angle of each mixture from predict_at(mixture,
+    cohesion, rolling)."""
+    def sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+        k, mu = _strengths(settings)
+        pred = {}
+        for exp, mixtures in plan.items():
+            for m in mixtures:
+                bulk, heap = predict_at(m, k, mu)
+                if exp == "repose":
+                    pred[(m, "repose_deg")] = (heap, 0.1)
+                else:  # the tap experiment measures the poured bed too
+                    pred[(m, "bulk_pf")], pred[(m, "tap_pf")] = (bulk, 0.001), (bulk + 0.03, 0.001)
+        return pred, _Res()
+    return sweep
+
+
+def _joint_case(case, truth, monkeypatch, model=None):
+    """The small case with bulk PF and heap measurements made by ``truth`` at TRUE, its runs
+    predicted by ``model`` (the truth itself unless given)."""
+    rows = ["mixture,observable,value,uncertainty"]
+    for m in WEIGHT:
+        bulk, heap = truth(m, TRUE["cohesion"], TRUE["rolling_resistance"])
+        rows += [f"{m},bulk_pf,{bulk},0.004", f"{m},repose_deg,{heap},1.0"]
+    (case.root / "measurements.csv").write_text("\n".join(rows) + "\n")
+    monkeypatch.setattr(cal_mod, "predict", _sweep_of(model or truth))
+    return load_case(case.root)
+
+
+def test_two_effects_calibrated_together_recover_both_with_their_correlation(case, monkeypatch):
+    # cohesion loosens the bed (most in the fines-rich mixture) and raises the heap a little;
+    # rolling resistance raises the heap (most in the coarse one) and loosens the bed a little;
+    # both responses bend (powers below one): the joint fit must find both strengths
+    def predict_at(m, k, mu):
+        w = WEIGHT[m]
+        bulk = 0.62 - 0.05 * w * (k / 5e4) ** 0.7 - 0.01 * mu
+        heap = 15.0 + 25.0 * (1.2 - w) * mu**0.8 + 3.0 * w * (k / 5e4)
+        return bulk, heap
+
+    c = cal_mod.calibrate(_joint_case(case, predict_at, monkeypatch), "baseline",
+                          ["cohesion", "rolling_resistance"], ["bulk_pf", "repose_deg"], max_evals=20)
+    got = {f.effect: f for f in c.fitted}
+    assert got["cohesion"].value == pytest.approx(TRUE["cohesion"], rel=0.05), c.evaluations
+    assert got["rolling_resistance"].value == pytest.approx(TRUE["rolling_resistance"], rel=0.05)
+    assert all(0 < f.sigma < f.value for f in c.fitted)  # uncertainties known, and smaller than the values
+    r = np.array(c.correlation)
+    assert r.shape == (2, 2) and np.allclose(np.diag(r), 1.0) and abs(r[0, 1]) < 0.95
+    assert len(c.evaluations) <= 20
+    from packcli.dem.models import load_model
+
+    m = load_model(case, c.model)  # the file holds both values, as fitted
+    assert m.effects == {"cohesion": {"cohesion_energy_density": got["cohesion"].value},
+                         "rolling_resistance": {"coefficient": got["rolling_resistance"].value}}
+    assert c.z_rmse["calibration"]["after"] < 0.1 * c.z_rmse["calibration"]["before"]
+
+
+def test_two_effects_the_data_cannot_tell_apart_show_it_in_their_correlation(case, monkeypatch):
+    # both effects move every point through one combination of them only: any pair on a line
+    # fits; the fit must not report two sharp values
+    def predict_at(m, k, mu):
+        x = k / 5e4 + mu / 0.3
+        return 0.62 - 0.03 * WEIGHT[m] * x, 15.0 + 5.0 * WEIGHT[m] * x
+
+    c = cal_mod.calibrate(_joint_case(case, predict_at, monkeypatch), "baseline",
+                          ["cohesion", "rolling_resistance"], ["bulk_pf", "repose_deg"], max_evals=12)
+    corr = c.correlation[0][1]
+    assert (math.isnan(corr) and any("do not tell the effects apart" in m for m in c.messages)) or corr < -0.95
+
+
+def test_the_joint_fit_keeps_to_its_budget_of_sweeps(case, monkeypatch):
+    def predict_at(m, k, mu):
+        return 0.62 - 0.05 * WEIGHT[m] * (k / 5e4) ** 0.5 - 0.02 * mu, 15.0 + 30 * mu**0.5 + 2 * k / 5e4
+
+    c = cal_mod.calibrate(_joint_case(case, predict_at, monkeypatch), "baseline",
+                          ["cohesion", "rolling_resistance"], ["bulk_pf", "repose_deg"], max_evals=4)
+    assert len(c.evaluations) == 4
+    assert any("spent its 4 sweeps" in m for m in c.messages)
+
+
+def test_a_joint_fit_that_misses_its_points_says_so_and_widens_its_uncertainties(case, monkeypatch):
+    # the same responses; then with the 1:1 bed 0.03 off whatever the strengths (a scatter the
+    # stated errors do not hold): the fit is as good elsewhere, its chi^2/dof above one, and the
+    # uncertainties grow by its square root instead of staying as sharp as a clean fit's
+    def clean(m, k, mu):
+        w = WEIGHT[m]
+        return 0.62 - 0.05 * w * (k / 5e4) ** 0.7 - 0.01 * mu, 15.0 + 25.0 * (1.2 - w) * mu**0.8 + 3.0 * w * (k / 5e4)
+
+    def off(m, k, mu):
+        bulk, heap = clean(m, k, mu)
+        return bulk + (0.03 if m == "1:1" else 0.0), heap
+
+    fits = {name: cal_mod.calibrate(_joint_case(case, clean, monkeypatch, model), "baseline",
+                                    ["cohesion", "rolling_resistance"], ["bulk_pf", "repose_deg"], max_evals=20)
+            for name, model in (("clean", clean), ("off", off))}
+    assert not any("chi^2/dof" in m for m in fits["clean"].messages)
+    assert any("chi^2/dof" in m and "scaled" in m for m in fits["off"].messages)
+    assert fits["off"].fitted[0].sigma > 2 * fits["clean"].fitted[0].sigma
+

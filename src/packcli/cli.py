@@ -374,25 +374,28 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, jobs, mea
 @main.command("calibrate")
 @case_argument
 @click.option("--model", "model_name", default="baseline", show_default=True)
-@click.option("--add", "effect", required=True, help="The effect to add and fit (one parameter).")
+@click.option("--add", "effects", type=CommaList(), required=True,
+              help="The effect to add and fit (one parameter each); comma-separated effects are fitted together.")
 @click.option("--on", "on", type=CommaList(), required=True,
               help="Comma-separated calibration observables, e.g. repose_deg.")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--replicates", type=click.IntRange(1, 100), default=None)
-@click.option("--max-evals", type=click.IntRange(3, 50), default=8, show_default=True, help="DEM sweeps for the fit.")
+@click.option("--max-evals", type=click.IntRange(3, 50), default=None,
+              help="DEM sweeps for the fit [default: 8 for one effect, 4 per effect + 1 for several].")
 @click.option("--bounds", type=Bounds(), default=None,
               help="LO,HI: search the parameter between these (default: probe/30 to 10 x probe, in range).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
 @interruptible
 @handle_errors
-def calibrate_cmd(case, model_name, effect, on, resolution, replicates, max_evals, bounds, jobs, measurement_files):
-    """Fit an added effect on chosen observables over real DEM runs, write the new model file,
-    and report calibration and validation errors apart."""
+def calibrate_cmd(case, model_name, effects, on, resolution, replicates, max_evals, bounds, jobs, measurement_files):
+    """Fit added effects on chosen observables over real DEM runs (several together: with their
+    uncertainties and correlation), write the new model file, and report calibration and
+    validation errors apart."""
     from .loop.calibrate import format_calibration
     from .workflows import run_calibrate
 
-    _, c = run_calibrate(case, model_name, effect, on,
+    _, c = run_calibrate(case, model_name, effects, on,
                          resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
                          bounds=bounds, measurement_files=list(measurement_files) or None)
     click.echo(format_calibration(c), nl=False)

@@ -281,13 +281,13 @@ def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=
     return case, d, out
 
 
-def run_calibrate(case_path, model, effect, on, *, resolution="quick", jobs=1, max_evals=8, replicates=None,
+def run_calibrate(case_path, model, effects, on, *, resolution="quick", jobs=1, max_evals=None, replicates=None,
                   bounds=None, measurement_files=None):
     from . import ledger as _ledger
     from .loop.calibrate import calibrate
 
     case = load_case(case_path, measurement_files)
-    c = calibrate(case, model, effect, on, resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
+    c = calibrate(case, model, effects, on, resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
                   bounds=bounds)
     # the ledger keeps calibration and validation errors apart
     from .compare import compare
@@ -304,8 +304,9 @@ def run_calibrate(case_path, model, effect, on, *, resolution="quick", jobs=1, m
             result = compare(sub, [DemResults(resolution=resolution, model=model), DemResults(resolution=resolution, model=c.model)])
         except InputError:
             continue
-        _ledger.append(sub, result, command=f"calibrate --add {effect} --on {','.join(on)}", subset=subset,
-                       details={f"dem:model={c.model},resolution={resolution}": {c.effect: {c.parameter: c.value}}})
+        _ledger.append(sub, result, command=f"calibrate --add {','.join(c.effects)} --on {','.join(on)}",
+                       subset=subset, details={f"dem:model={c.model},resolution={resolution}": {
+                           f.effect: {f.parameter: f.value} for f in c.fitted}})
     return case, c
 
 
