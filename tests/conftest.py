@@ -53,6 +53,19 @@ def liggghts():
 
 
 @pytest.fixture(scope="session")
+def shared_twin_case(tmp_path_factory, liggghts):
+    """One copy of the small DEM case for every twin test (tests/test_twins.py,
+    tests/test_independent_twins.py): each module writes its truth model files into its models/,
+    and the model's and its probes' runs, cached in its results, are run once for all of them."""
+    import shutil
+
+    d = tmp_path_factory.mktemp("twins") / "case"
+    shutil.copytree(DEM_CASE, d)
+    (d / "models").mkdir()
+    return d
+
+
+@pytest.fixture(scope="session")
 def dem_case():
     from packcli.case.loader import load_case
 

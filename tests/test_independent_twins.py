@@ -10,11 +10,13 @@ Measured when written (seed 5): hidden rolling (epsd2, 0.4) -> cohesion 73 % (57
 36 % (19-58 %), "cannot separate"; hidden weak cohesion (sjkr2, 1e4 J/m3) -> cohesion 61 %
 (45-75 %) first, rolling 37 %, "cannot separate"; no hidden effect -> chi2/N 1.3, within the
 noise; both hidden in the candidates' own forms (cohesion 2e4, rolling 0.3) -> the joint fit's
-best by AICc is the pair (cohesion 4.0e4, rolling 0.22; each alone: AICc 25.6 and more).
+best by AICc is the pair (cohesion 4.0e4, rolling 0.22; each alone: AICc 25.6 and more); the
+pair calibrated together (calibrate --add cohesion,rolling_resistance) lowers both errors and
+trades the two off (correlation -0.89), at cohesion 5.1e4 +- 2.9e4 and rolling 0.11 +- 0.08.
+The case (a copy of tests/data/dem_case) is shared with tests/test_twins.py.
 """
 
 import json
-import shutil
 
 import pytest
 
@@ -32,12 +34,8 @@ CANDIDATES = "cohesion,rolling_resistance,wall_friction"
 
 
 @pytest.fixture(scope="module")
-def twin_case(tmp_path_factory, liggghts):
-    from conftest import DEM_CASE
-
-    d = tmp_path_factory.mktemp("independent") / "case"
-    shutil.copytree(DEM_CASE, d)
-    (d / "models").mkdir()
+def twin_case(shared_twin_case):
+    d = shared_twin_case
     for name, text in TRUTHS.items():
         (d / "models" / f"truth_{name}.toml").write_text(f'[model]\ndescription = "truth: {name}"\n{text}')
     return d
@@ -85,3 +83,43 @@ def test_two_hidden_effects_are_found_together_by_the_joint_fit(twin_case):
     singles = [c["aicc"] for c in d["combinations"] if len(c["effects"]) == 1]
     assert best["aicc"] < min(singles)
     assert "Together, by AICc: cohesion" in d["sentence"] or "Together, by AICc: rolling" in d["sentence"]
+
+
+def test_two_hidden_effects_calibrated_together_trade_off_and_lower_both_errors(twin_case):
+    """The joint calibration (issue #14 item 4) on the pair twin, over real runs: cohesion and
+    rolling fitted together on the poured beds and the pure powders' heaps (the 1:1 heap, the
+    dearest run, left out); the tapped beds are the validation.
+
+    What holds (measured when written): both errors fall (RMS of residual/sigma 5.6 -> 1.3 on
+    the calibration points, 4.3 -> 0.9 on the tapped beds), and the two strengths come out
+    strongly anti-correlated (-0.89): both loosen the bed and steepen the heap, so more of one
+    stands for less of the other. What does not: the strengths are not within the 30 % the issue
+    asks (cohesion 5.1e4 for 2e4, rolling 0.11 for 0.3). Measured why: the model run at the
+    truth's own strengths, on its own seed, misses the truth's points by chi^2 = 381 on 6 (its
+    heaps 25, 21, 6 deg against the truth's 12, 15, 17 deg): one realisation of this small case
+    scatters more than its stated errors, and the fit says so (chi^2/dof above one, uncertainties
+    scaled up)."""
+    import tomllib
+
+    from click.testing import CliRunner
+
+    full = twin_case / "synth_pair.csv"
+    runner = CliRunner()
+    res = runner.invoke(main, ["synth", str(twin_case), "--truth", "truth_pair", "--seed", "5", "-o", str(full),
+                               "--mixtures", "1:0,1:1,0:1", "--jobs", "2"])
+    assert res.exit_code == 0, res.output
+    data = twin_case / "synth_pair_pure_heaps.csv"
+    data.write_text("".join(line for line in full.read_text().splitlines(keepends=True)
+                            if not line.startswith("1:1,repose_deg,")))
+    res = runner.invoke(main, ["calibrate", str(twin_case), "--measurements", str(data),
+                               "--add", "cohesion,rolling_resistance", "--on", "bulk_pf,repose_deg", "--jobs", "2"])
+    assert res.exit_code == 0, res.output
+    effects = tomllib.loads((twin_case / "models" / "baseline_cohesion_rolling_resistance.toml").read_text())["effects"]
+    assert set(effects) == {"cohesion", "rolling_resistance"}
+    corr = next(float(l.split(":")[-1]) for l in res.output.splitlines() if l.strip().startswith("correlation"))
+    assert corr < -0.8, res.output  # a trade-off: both loosen the bed and steepen the heap
+    z = {l.split()[0]: (float(l.split()[-3].rstrip(",")), float(l.split()[-1]))
+         for l in res.output.splitlines() if "residual/sigma" in l}
+    assert z["calibration"][1] < 0.5 * z["calibration"][0], res.output
+    assert z["validation"][1] < z["validation"][0], res.output
+    assert "chi^2/dof" in res.output and "scaled" in res.output, res.output  # the scatter is said

@@ -6,7 +6,6 @@ runs on the small DEM case at quick resolution; truth and model runs never share
 the candidates did not make."""
 
 import json
-import shutil
 
 import pytest
 
@@ -25,14 +24,11 @@ TWINS = {
 
 
 @pytest.fixture
-def twin_case(tmp_path, liggghts):
-    from conftest import DEM_CASE
-
-    d = tmp_path / "case"
-    shutil.copytree(DEM_CASE, d)
-    (d / "models").mkdir()
+def twin_case(shared_twin_case):
+    # the case the independent twins use too: the model's and its probes' runs are shared
+    d = shared_twin_case
     for name, (text, _, _) in TWINS.items():
-        (d / "models" / f"truth_{name}.toml").write_text(f'[model]\ndescription = "truth: hidden {name}"\n{text}')
+        (d / "models" / f"same_{name}.toml").write_text(f'[model]\ndescription = "truth: hidden {name}"\n{text}')
     return d
 
 
@@ -45,8 +41,8 @@ def twin_case(tmp_path, liggghts):
 @pytest.mark.parametrize("hidden", list(TWINS))
 def test_hidden_effect_is_found_and_recovered(twin_case, runner, hidden):
     _, cal_on, validate_on = TWINS[hidden]
-    data = twin_case / "synth.csv"
-    res = runner.invoke(main, ["synth", str(twin_case), "--truth", f"truth_{hidden}", "--seed", "5", "-o", str(data),
+    data = twin_case / f"synth_same_{hidden}.csv"
+    res = runner.invoke(main, ["synth", str(twin_case), "--truth", f"same_{hidden}", "--seed", "5", "-o", str(data),
                                "--mixtures", "1:0,1:1,0:1", "--jobs", "2"])
     assert res.exit_code == 0, res.output + str(res.stderr)
     candidates = "cohesion,rolling_resistance"

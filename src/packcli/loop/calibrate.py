@@ -359,7 +359,9 @@ def format_calibration(c: Calibration) -> str:
         for obs, m in block.items():
             after = m["after"]
             a = f"{after['rmse']:.2f}" if after else "n/a"
-            lines.append(f"  {title:<11} {obs:<11} RMSE before {m['before']['rmse']:.2f}, after {a}  (n={m['before']['n']})")
+            n = m["before"]["n"] if not after or after["n"] == m["before"]["n"] else \
+                f"{m['before']['n']} before, {after['n']} after"  # a heap that formed only with the effect
+            lines.append(f"  {title:<11} {obs:<11} RMSE before {m['before']['rmse']:.2f}, after {a}  (n={n})")
     for title, zz in c.z_rmse.items():
         if math.isnan(zz["before"]) and math.isnan(zz["after"]):
             continue  # no point in that set
