@@ -434,3 +434,56 @@ def test_a_joint_fit_that_misses_its_points_says_so_and_widens_its_uncertainties
     assert any("chi^2/dof" in m and "scaled" in m for m in fits["off"].messages)
     assert fits["off"].fitted[0].sigma > 2 * fits["clean"].fitted[0].sigma
 
+
+
+@pytest.mark.parametrize("shape", ["sqrt", "linear"])
+def test_diagnose_checks_a_response_at_a_second_strength(case, stand_in_runs, shape):
+    # the tapped beds loosen with cohesion as sqrt(k / probe) (or linearly); the measurements are
+    # the model's at k = 1.25e4, a quarter of the probe: a linear fit asks for half the probe
+    # (sqrt) and is checked there, on its evidence points
+    monkeypatch = stand_in_runs
+    calls = []
+    bend = {"sqrt": math.sqrt, "linear": lambda x: x}[shape]
+
+    def tap_pf(m, k):
+        return 0.60 + 0.01 * ["1:0", "1:1", "0:1"].index(m) - 0.04 * bend(k / 5e4)
+
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+        calls.append(name)
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
+        return {(m, "tap_pf"): (tap_pf(m, k), 0.001) for exp, ms in plan.items() for m in ms if exp == "tap"}, _Res()
+
+    truth = 1.25e4
+    (case.root / "measurements.csv").write_text("mixture,observable,value,uncertainty\n" + "".join(
+        f"{m},tap_pf,{tap_pf(m, truth):.6f},0.002\n" for m in ("1:0", "1:1", "0:1")))
+    monkeypatch.setattr(diag_mod, "predict", fake_sweep)
+    d = diag_mod.diagnose(load_case(case.root), candidates=["cohesion"])
+    top = d.ranking[0]
+    assert calls[-1] == "baseline+cohesion-second"  # run at its fitted strength
+    lin = top["linearity"]
+    if shape == "sqrt":
+        assert top["implied"] == pytest.approx(2.5e4, rel=1e-3)  # what the probe's slope says
+        assert lin["ratio"] == pytest.approx(math.sqrt(2), rel=1e-3) and not lin["linear"]
+        assert truth < lin["implied_two_strengths"] < top["implied"]  # both strengths come nearer the truth
+        assert any("the response bends" in n for n in d.notes)
+    else:
+        assert lin["ratio"] == pytest.approx(1.0, abs=1e-6) and lin["linear"]
+        assert lin["implied_two_strengths"] == pytest.approx(truth, rel=1e-6)
+        assert any("linear within the noise" in n for n in d.notes)
+
+
+def test_a_fit_at_its_probe_strength_needs_no_second_one(case, stand_in_runs):
+    monkeypatch = stand_in_runs
+    calls = []
+
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+        calls.append(name)
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
+        return {(m, "tap_pf"): (0.60 - 0.04 * k / 5e4, 0.001) for exp, ms in plan.items() for m in ms
+                if exp == "tap"}, _Res()
+
+    (case.root / "measurements.csv").write_text("mixture,observable,value,uncertainty\n" + "".join(
+        f"{m},tap_pf,{0.60 - 0.04 * 1.1:.6f},0.002\n" for m in ("1:0", "1:1", "0:1")))
+    monkeypatch.setattr(diag_mod, "predict", fake_sweep)
+    d = diag_mod.diagnose(load_case(case.root), candidates=["cohesion"])
+    assert calls == ["baseline", "baseline+cohesion"] and "linearity" not in d.ranking[0]

@@ -21,6 +21,9 @@
    one strong probe does not throw the repose angles out of every candidate's evidence. An effect
    whose switching-on changes more than its strength (EEPA: another normal and rolling model)
    has its response measured from itself at zero strength; the switch's own shift is reported.
+   A best candidate whose fitted strength lies well away from its probe is run a second time,
+   at that strength, on its evidence points: whether its response there is the linear one, and
+   the strength the fit calls for read off both strengths (check_linearity).
 3. Verdicts: a misfit within the uncertainties (chi^2/N < 2), or no candidate explaining a
    third of it, is said as such; a best candidate whose response no point resolves is
    "unresolved" (more replicates would tell). Two candidates that both explain a third or more
@@ -363,6 +366,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     ranking, chi2, common, weighted = rank(points.residual.to_numpy(), points.sigma.to_numpy(), labels, responses)
     if not common.all():
         notes.append(f"left out (a candidate gave no number there): {', '.join(np.array(labels)[~common])}")
+    notes += check_linearity(base, ranking, responses, points, base_pred, run)
     own_outcomes = []
     if not outcomes.empty:
         own_outcomes, more = judge_outcomes(base, ranking, outcomes, run)
@@ -424,6 +428,80 @@ def judge_outcomes(base, ranking, outcomes, run) -> tuple[list, list]:
             f"{s['mixture']} {s['observable']} {s['predicted']} (measured {s['measured']}; {base.name}: "
             f"{o['predicted']})" for s, o in zip(mine, own)))
     return own, notes
+
+
+SECOND_STRENGTH_CHANGE = 0.25  # a fitted strength this far (in probe spans) from the probe is checked there
+LINEAR_WITHIN = 0.2  # a response within 20 % (or 2 SE) of the linear one at the second strength is linear
+
+
+def check_linearity(base, ranking, responses, points, base_pred, run) -> list:
+    """A second probe strength (issue #14): each of the best candidates that explain a third or
+    more, whose fitted strength lies more than SECOND_STRENGTH_CHANGE probe spans from its probe,
+    is run at that strength (its ``strength_used``) on its evidence points. The response there is
+    compared with the linear one (the probe's, scaled): their ratio q (weighted least squares over
+    the points, with its SE) and, from the piecewise-linear response through the model's value,
+    the probe and the second strength, the strength the fitted amount of response calls for
+    (``implied_two_strengths``). Adds ``linearity`` to those ranking entries; returns notes."""
+    from ..effects import EFFECTS
+
+    notes = []
+    by_effect = {r.effect: r for r in responses}
+    where = {f"{m} {o}": (m, o) for m, o in zip(points.mixture, points.observable)}
+    index = {k: i for i, k in enumerate(zip(points.mixture, points.observable))}
+    sigma = points.sigma.to_numpy()
+    for entry in [e for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]:
+        r, eff = by_effect[entry["effect"]], EFFECTS[entry["effect"]]
+        p = eff.parameter(r.parameter)
+        frac = (entry["strength_used"] - r.now) / (r.probe - r.now) if r.probe != r.now else 1.0
+        keys = [where[label] for label in entry["evidence"] if label in where]
+        if p.integer or abs(frac - 1.0) <= SECOND_STRENGTH_CHANGE or frac <= 0 or not keys:
+            continue
+        plan = plan_of(pd.DataFrame([{"mixture": m, "observable": o} for m, o in keys]))
+        models = probe_models(eff, base)
+        ref = run(*models[1], plan)[0] if eff.reference else base_pred
+        values = {q.name: (entry["strength_used"] if q.name == p.name else q.probe) for q in eff.parameters}
+        pred, _ = run(eff.apply(base.settings, eff.validate(values)), f"{base.name}+{eff.name}-second", plan)
+        got = [k for k in keys if k in pred and k in ref and math.isfinite(r.at_points[index[k]])]
+        if not got:
+            notes.append(f"{eff.name} at its fitted {p.name} = {entry['strength_used']:.3g} {p.unit} gave no number "
+                         f"on its evidence points: its linearity is not known")
+            continue
+        w = np.array([1.0 / sigma[index[k]] for k in got])
+        linear = np.array([r.at_points[index[k]] * frac for k in got]) * w  # what the probe's slope predicts
+        second = np.array([pred[k][0] - ref[k][0] for k in got]) * w
+        second_se = np.array([math.hypot(pred[k][1], ref[k][1]) for k in got]) * w
+        q = float(linear @ second / (linear @ linear)) if linear @ linear > 0 else math.nan
+        q_se = float(math.sqrt(np.sum((linear * second_se) ** 2)) / (linear @ linear)) if linear @ linear > 0 else \
+            math.nan
+        # the response's size in probe units along the strength: 0 at the model's value, 1 at the
+        # probe, q x frac at the second strength; the fitted amount (entry["scale"]) read off it
+        knots = sorted([(r.now, 0.0), (r.probe, 1.0), (entry["strength_used"], q * frac)])
+        implied = _strength_for(knots, entry["scale"])
+        if implied is not None:
+            implied = min(max(implied, min(r.lo, r.hi)), max(r.lo, r.hi))
+        is_linear = bool(abs(q - 1.0) <= max(LINEAR_WITHIN, 2 * q_se))
+        entry["linearity"] = {"strength": entry["strength_used"], "ratio": q, "ratio_se": q_se,
+                              "points": [f"{m} {o}" for m, o in got], "linear": is_linear,
+                              "implied_two_strengths": implied}
+        shown = f"{implied:.3g} {p.unit}" if implied is not None else "not readable off the two strengths"
+        notes.append(f"{eff.name} at {p.name} = {entry['strength_used']:.3g} {p.unit} (its fitted strength) responds "
+                     f"{q:.2f} ± {q_se:.2f} times the probe's linear response on {', '.join(entry['linearity']['points'])}: "
+                     + ("linear within the noise" if is_linear else "the response bends")
+                     + f"; from both strengths the fit calls for {p.name} = {shown} "
+                       f"(linear: {entry['implied']:.3g})")
+    return notes
+
+
+def _strength_for(knots, size):
+    """The strength at which the piecewise-linear response through ``knots`` ((strength, size)
+    sorted by strength) reaches ``size``: on the first segment that brackets it, else extrapolated
+    from the last; None if the response is flat there."""
+    segments = list(zip(knots, knots[1:]))
+    for (s0, y0), (s1, y1) in segments:
+        if min(y0, y1) <= size <= max(y0, y1) and y1 != y0:
+            return s0 + (size - y0) * (s1 - s0) / (y1 - y0)
+    (s0, y0), (s1, y1) = segments[-1] if size > knots[-1][1] else segments[0]
+    return s0 + (size - y0) * (s1 - s0) / (y1 - y0) if y1 != y0 else None
 
 
 # typical lab errors, to weigh an observable nobody measured yet against the others when naming the
