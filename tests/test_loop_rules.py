@@ -487,3 +487,32 @@ def test_a_fit_at_its_probe_strength_needs_no_second_one(case, stand_in_runs):
     monkeypatch.setattr(diag_mod, "predict", fake_sweep)
     d = diag_mod.diagnose(load_case(case.root), candidates=["cohesion"])
     assert calls == ["baseline", "baseline+cohesion"] and "linearity" not in d.ranking[0]
+
+
+@pytest.mark.parametrize("run_error, reps_needed", [(0.012, 2), (0.05, None)])
+def test_an_unresolved_response_gets_replicates_until_resolved_or_the_cap(case, stand_in_runs, run_error, reps_needed):
+    # each run's own error falls as 1/sqrt(replicates); the cohesion probe moves every tapped bed
+    # by -0.03 (the measured beds are 0.15 below the model): with one replicate that is within
+    # 2 SE of nothing; with 2 it is resolved (0.012),
+    # or never (0.05: the cap of 3 replicates is reached and the verdict says "unresolved")
+    monkeypatch = stand_in_runs
+    calls = []
+
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+        calls.append((name, replicates))
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
+        return {(m, "tap_pf"): (0.60 - 0.03 * k / 5e4, run_error / math.sqrt(replicates)) for exp, ms in plan.items()
+                for m in ms if exp == "tap"}, _Res()
+
+    (case.root / "measurements.csv").write_text("mixture,observable,value,uncertainty\n" + "".join(
+        f"{m},tap_pf,0.45,0.002\n" for m in ("1:0", "1:1", "0:1")))
+    monkeypatch.setattr(diag_mod, "predict", fake_sweep)
+    d = diag_mod.diagnose(load_case(case.root), candidates=["cohesion"])
+    used = max(r for _, r in calls)
+    if reps_needed:
+        assert used == reps_needed and ("baseline+cohesion", reps_needed) in calls
+        assert d.ranking[0]["resolved_points"] == 3 and d.verdict == "explained"
+        assert any("ran again with 2" in n for n in d.notes)
+    else:
+        assert used == diag_mod.MAX_REPLICATES and d.verdict == "unresolved"
+        assert any("still resolved on none of its evidence points at 3 replicates" in n for n in d.notes)

@@ -350,20 +350,25 @@ def synth(case, truth, noise, seed, out_path, observables, mixtures, resolution,
               help="Comma-separated effects (default: every effect not in the model).")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--replicates", type=click.IntRange(1, 100), default=None)
+@click.option("--max-replicates", type=click.IntRange(1, 100), default=None,
+              help="Replicates the model and a best candidate's probe go up to while its response is resolved on "
+                   "none of its evidence points [default: 3].")
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
 @click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False), help="Output folder.")
 @json_option
 @interruptible
 @handle_errors
-def diagnose_cmd(case, model_name, candidates, resolution, replicates, jobs, measurement_files, out_dir, as_json):
+def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_replicates, jobs, measurement_files, out_dir,
+                 as_json):
     """Which physical effect is the model missing? Runs each candidate effect at its probe strength
     (cached), fits the residual as a multiple of each response, ranks them; bar chart and JSON."""
     from .loop.diagnose import format_diagnosis, to_document
     from .workflows import run_diagnose
 
-    _, d, out = run_diagnose(case, model_name, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates, measurement_files=list(measurement_files) or None,
-                             out_dir=out_dir)
+    _, d, out = run_diagnose(case, model_name, resolution=resolution, candidates=candidates, jobs=jobs,
+                             replicates=replicates, measurement_files=list(measurement_files) or None,
+                             out_dir=out_dir, max_replicates=max_replicates)
     if as_json:
         _dump(to_document(d))
         return

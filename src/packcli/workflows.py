@@ -268,7 +268,7 @@ def run_dry_sweep(case_path, experiments, mixtures=None, *, resolution="default"
 
 # ---------------------------------------------------------------- the validation loop
 def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
-                 measurement_files=None, out_dir=None):
+                 measurement_files=None, out_dir=None, max_replicates=None):
     from .fileio import dumps, write_all
     from .loop.diagnose import diagnose, diagnosis_figure, to_document
     from .plots import png_bytes
@@ -276,7 +276,8 @@ def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=
     case = load_case(case_path, measurement_files)
     out = Path(out_dir) if out_dir else case.results_dir() / f"diagnose-{model}-{resolution}"
     case.refuse_overwriting_inputs([out / "diagnosis.json", out / "diagnosis.png"])
-    d = diagnose(case, model, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates)
+    d = diagnose(case, model, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates,
+                 **({"max_replicates": max_replicates} if max_replicates else {}))
     write_all({out / "diagnosis.json": dumps(to_document(d)).encode(), out / "diagnosis.png": png_bytes(diagnosis_figure(d))})
     return case, d, out
 

@@ -13,9 +13,10 @@ Several effects (issue #14): bounded nonlinear least squares in log space (scipy
 forward differences of JACOBIAN_STEP decades — a step small enough to stay linear and large
 enough that the response stands above one run's scatter (a few per cent of an angle is lost in
 a heap's sector noise). Each parameter's uncertainty and their correlation come from the
-Gauss-Newton covariance (J^T J)^-1 of the weighted residuals at the solution (the same Delta
-chi^2 = 1 convention); a pair the calibration observables cannot tell apart shows as a
-correlation near +-1, not as two sharp values.
+Gauss-Newton covariance (J^T J)^-1 at the solution, the points weighted by their measurement's
+and the runs' own errors together and scaled by chi^2 per degree of freedom where that is above
+one (_fit_jointly); a pair the calibration observables cannot tell apart shows as a correlation
+near +-1, not as two sharp values.
 
 Failed or unsettled runs give no number (with a message); a value that leaves a calibration
 point without one counts as infeasible, so it cannot win by having fewer terms.

@@ -267,14 +267,16 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
         # lowers what any fit explains, so the draws themselves sit low
         lo, mid, hi = np.percentile(_fit(rw_draws, Rw_draws, r)[2], (INTERVAL[0], 50.0, INTERVAL[1]))
         lo, hi = max(0.0, explained - (mid - lo)), min(1.0, explained + (hi - mid))
-        resolved = int(np.sum(np.abs(r.at_points[common]) > RESOLVED_SE * se))
+        resolved_mask = np.abs(r.at_points[common]) > RESOLVED_SE * se
+        resolved = int(np.sum(resolved_mask))
         contrib = a_used * Rw * rw_c
         evidence = [labels[idx[i]] for i in np.argsort(-contrib)[:3] if contrib[i] > 0]
         ranking.append({"effect": r.effect, "explained": explained, "explained_lo": float(lo),
                         "explained_hi": float(hi), "scale": a, "scale_used": a_used, "parameter": r.parameter,
                         "unit": r.unit, "probe": r.probe, "now": r.now, "implied": implied, "strength_used": used, "in_range": r.lo <= implied <= r.hi,
                         "evidence": evidence, "failed_runs": r.failed_runs, "points_used": int(common.sum()),
-                        "resolved_points": resolved, "moves": list(r.moves)})
+                        "resolved_points": resolved, "resolved_at": [labels[idx[i]] for i in np.where(resolved_mask)[0]],
+                        "moves": list(r.moves)})
     ranking.sort(key=lambda d: -d["explained"])
     return ranking, chi2, common, weighted
 
@@ -316,8 +318,32 @@ def joint_fits(residual, sigma, responses: list, common) -> list:
     return out
 
 
-def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None):
+MAX_REPLICATES = 3  # replicates a diagnosis goes to for a best candidate's unresolved response
+
+
+def _model_points(run, base, meas):
+    """The model's predictions at the measured points and the points table (measured, model,
+    residual, sigma: the measurement's and the prediction's errors together)."""
+    base_pred, _ = run(base.settings, base.name, plan_of(meas))
+    pts = []
+    for r in meas.itertuples():
+        if (r.mixture, r.observable) in base_pred:
+            v, sem = base_pred[(r.mixture, r.observable)]
+            pts.append({"mixture": r.mixture, "observable": r.observable, "measured": r.value, "model": v,
+                        "residual": r.value - v, "sigma": math.hypot(r.uncertainty, sem)})
+    if not pts:
+        raise InputError(f"model {base.name} has no finished run at the measured points", field="--model")
+    return base_pred, pd.DataFrame(pts)
+
+
+def _resolved_on_evidence(entry) -> bool:
+    return bool(set(entry["evidence"]) & set(entry["resolved_at"])) or not entry["evidence"]
+
+
+def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
+             max_replicates=MAX_REPLICATES):
     from ..dem.models import load_model
+    from ..dem.sweep import RESOLUTIONS
     from ..effects import EFFECTS
 
     base = load_model(case, model_name)
@@ -331,39 +357,59 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     if meas.empty:
         raise InputError("no measured bulk_pf, tap_pf or repose_deg to diagnose with", field="measurements")
 
-    def run(settings, name, plan):
-        return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=replicates)
+    def run_with(k):
+        def run(settings, name, plan):
+            return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=k)
+        return run
 
     mixtures = sorted(set(meas.mixture), key=list(case.mixtures).index)
+    start = replicates or RESOLUTIONS[resolution].replicates
+    reps = {n: start for n in names}  # each candidate's probe runs, and the model's (base_reps)
+    base_reps = start
     # every run known before any runs, in one queue, the dearest first (issue #14: one candidate's
     # sweep after another left a core idle while each waited for its slowest run)
     queue = prefetch(case, [(base.settings, base.name, plan_of(meas))]
                      + [(s, name, plan_of(meas)) for n in names for s, name in probe_models(EFFECTS[n], base)],
-                     resolution=resolution, jobs=jobs, replicates=replicates)
-    base_pred, _ = run(base.settings, base.name, plan_of(meas))
-    pts = []
-    for r in meas.itertuples():
-        if (r.mixture, r.observable) in base_pred:
-            v, sem = base_pred[(r.mixture, r.observable)]
-            pts.append({"mixture": r.mixture, "observable": r.observable, "measured": r.value, "model": v,
-                        "residual": r.value - v, "sigma": math.hypot(r.uncertainty, sem)})
-    points = pd.DataFrame(pts)
-    if points.empty:
-        raise InputError(f"model {base.name} has no finished run at the measured points", field="--model")
-    # every candidate's response first; then all are judged on the points where every one of
-    # them gave a number (a run that failed or did not settle leaves its point out for all, so
-    # no candidate looks better for having fewer points)
-    responses, notes = [], []
+                     resolution=resolution, jobs=jobs, replicates=start)
+    queue_notes = []
     if queue is not None and queue.ran:
-        notes.append(f"one queue: {queue.ran} runs on {queue.jobs} core(s) in {queue.wall_time_s / 60:.1f} min wall, "
-                     f"{queue.busy_s / 60:.1f} min of runs: the cores were {100 * queue.utilisation:.0f} % busy")
-    for n in names:
-        resp, more = measure_response(EFFECTS[n], base, points, base_pred, mixtures, run,
-                                      sorted(set(meas.observable)))
-        responses.append(resp)
-        notes += more
-    labels = [f"{m} {o}" for m, o in zip(points.mixture, points.observable)]
-    ranking, chi2, common, weighted = rank(points.residual.to_numpy(), points.sigma.to_numpy(), labels, responses)
+        queue_notes.append(f"one queue: {queue.ran} runs on {queue.jobs} core(s) in {queue.wall_time_s / 60:.1f} min "
+                           f"wall, {queue.busy_s / 60:.1f} min of runs: the cores were "
+                           f"{100 * queue.utilisation:.0f} % busy")
+    while True:
+        base_pred, points = _model_points(run_with(base_reps), base, meas)
+        # every candidate's response first; then all are judged on the points where every one of
+        # them gave a number (a run that failed or did not settle leaves its point out for all, so
+        # no candidate looks better for having fewer points)
+        responses, notes = [], list(queue_notes)
+        for n in names:
+            resp, more = measure_response(EFFECTS[n], base, points, base_pred, mixtures, run_with(reps[n]),
+                                          sorted(set(meas.observable)))
+            responses.append(resp)
+            notes += more
+        labels = [f"{m} {o}" for m, o in zip(points.mixture, points.observable)]
+        ranking, chi2, common, weighted = rank(points.residual.to_numpy(), points.sigma.to_numpy(), labels,
+                                               responses)
+        # probes get replicates until the best candidates' responses are resolved on their
+        # evidence or the cap is reached (then the verdict can say "unresolved")
+        unresolved = [e["effect"] for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]
+        unresolved = [n for n in unresolved if not _resolved_on_evidence(next(e for e in ranking if e["effect"] == n))]
+        if not unresolved or chi2 < CHI2_NOISE or base_reps >= max(max_replicates, start):
+            if unresolved and chi2 >= CHI2_NOISE and base_reps > start:
+                queue_notes.append(f"{', '.join(unresolved)}: still resolved on none of its evidence points at "
+                                   f"{base_reps} replicates (--max-replicates)")
+                notes.append(queue_notes[-1])
+            break
+        base_reps += 1
+        for n in unresolved:
+            reps[n] = base_reps
+        queue_notes.append(f"{', '.join(unresolved)}: response resolved (|R| > {RESOLVED_SE:g} SE) on none of its "
+                           f"evidence points with {base_reps - 1} replicate(s): the model and its probe ran "
+                           f"again with {base_reps}")
+        prefetch(case, [(base.settings, base.name, plan_of(meas))]
+                 + [(s, name, plan_of(meas)) for n in unresolved for s, name in probe_models(EFFECTS[n], base)],
+                 resolution=resolution, jobs=jobs, replicates=base_reps)
+    run = run_with(base_reps)
     if not common.all():
         notes.append(f"left out (a candidate gave no number there): {', '.join(np.array(labels)[~common])}")
     notes += check_linearity(base, ranking, responses, points, base_pred, run)
@@ -495,7 +541,8 @@ def check_linearity(base, ranking, responses, points, base_pred, run) -> list:
 def _strength_for(knots, size):
     """The strength at which the piecewise-linear response through ``knots`` ((strength, size)
     sorted by strength) reaches ``size``: on the first segment that brackets it, else extrapolated
-    from the last; None if the response is flat there."""
+    from the last segment (a size beyond the last knot's) or the first; None if that segment is
+    flat."""
     segments = list(zip(knots, knots[1:]))
     for (s0, y0), (s1, y1) in segments:
         if min(y0, y1) <= size <= max(y0, y1) and y1 != y0:
