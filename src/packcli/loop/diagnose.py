@@ -21,7 +21,8 @@
    one strong probe does not throw the repose angles out of every candidate's evidence. An effect
    whose switching-on changes more than its strength (EEPA: another normal and rolling model)
    has its response measured from itself at zero strength; the switch's own shift is reported.
-   A best candidate whose fitted strength lies well away from its probe is run a second time,
+   A contender (the best candidate, and those it cannot be told from) whose fitted strength lies
+   well away from its probe is run a second time,
    at that strength, on its evidence points: whether its response there is the linear one, and
    the strength the fit calls for read off both strengths (check_linearity).
 3. Verdicts: a misfit within the uncertainties (chi^2/N < 2), or no candidate explaining a
@@ -480,10 +481,19 @@ SECOND_STRENGTH_CHANGE = 0.25  # a fitted strength this far (in probe spans) fro
 LINEAR_WITHIN = 0.2  # a response within 20 % (or 2 SE) of the linear one at the second strength is linear
 
 
+def contenders(ranking) -> list:
+    """The candidates a verdict may name: the best, if it explains a third or more, and those of
+    the next best (OUTCOME_CANDIDATES in all) that do too and whose interval overlaps its own."""
+    top = [e for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]
+    return top[:1] + [e for e in top[1:] if e["explained_hi"] >= top[0]["explained_lo"]]
+
+
 def check_linearity(base, ranking, responses, points, base_pred, run) -> list:
-    """A second probe strength (issue #14): each of the best candidates that explain a third or
-    more, whose fitted strength lies more than SECOND_STRENGTH_CHANGE probe spans from its probe,
-    is run at that strength (its ``strength_used``) on its evidence points. The response there is
+    """A second probe strength (issue #14): each contender (the best candidate and those it
+    cannot be told from) whose fitted strength lies more than SECOND_STRENGTH_CHANGE probe spans
+    from its probe is run at that strength (its ``strength_used``) on its evidence points (the
+    candidates a verdict will not name are not: each second strength is runs at up to three
+    points, heaps among them). The response there is
     compared with the linear one (the probe's, scaled): their ratio q (weighted least squares over
     the points, with its SE) and, from the piecewise-linear response through the model's value,
     the probe and the second strength, the strength the fitted amount of response calls for
@@ -495,7 +505,7 @@ def check_linearity(base, ranking, responses, points, base_pred, run) -> list:
     where = {f"{m} {o}": (m, o) for m, o in zip(points.mixture, points.observable)}
     index = {k: i for i, k in enumerate(zip(points.mixture, points.observable))}
     sigma = points.sigma.to_numpy()
-    for entry in [e for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]:
+    for entry in contenders(ranking):
         r, eff = by_effect[entry["effect"]], EFFECTS[entry["effect"]]
         p = eff.parameter(r.parameter)
         frac = (entry["strength_used"] - r.now) / (r.probe - r.now) if r.probe != r.now else 1.0
