@@ -185,13 +185,13 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
                         method="bounded", options={"maxiter": max(3, max_evals), "xatol": 0.01})
         correlation = None
     else:
-        correlation = _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages)
+        joint_sigmas, correlation = _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages)
     if all(v >= MISSING_PENALTY for _, v, _ in evals):
         raise CalculationFailed(f"no value of {', '.join(names)} in the bounds gave a number at every calibration "
                                 f"point: {messages[:3]}")
     best = min(evals, key=lambda e: e[1])[0]  # the best values evaluated (the optimiser's answer is one)
     sigmas = [_curvature_sigma([(e[0][0], e[1], e[2]) for e in evals], best[0])] if len(fitted) == 1 else \
-        correlation.pop("sigmas")
+        joint_sigmas
     results = [Fitted(eff.name, p.name, p.unit, x, sg, b) for (eff, p, b), x, sg in zip(fitted, best, sigmas)]
     new_name = f"{base.name}_{'_'.join(effect_names)}"
     path = write_model(case, new_name, description=f"{base.name} + {' + '.join(effect_names)} calibrated on "
@@ -201,7 +201,7 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
                        comments=[f"written by packcli calibrate: {', '.join(effect_names)} fitted on {', '.join(on)} "
                                  f"at resolution {resolution} ({len(evals)} evaluations)"]
                        + [f"{f.parameter} = {f.value:.6g} +- {f.sigma:.2g} {f.unit}" for f in results]
-                       + ([f"correlation {names[0]} ~ {names[1]}: {correlation['matrix'][0][1]:+.2f}"]
+                       + ([f"correlation {names[0]} ~ {names[1]}: {correlation[0][1]:+.2f}"]
                           if correlation and len(names) == 2 else []))
     # before and after on every measured point: calibration and validation sets apart
     before, _ = run(base.settings, base.name, plan_of(meas))
@@ -213,8 +213,7 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
     valm = {o: {"before": m, "after": _metrics(val, after).get(o)} for o, m in _metrics(val, before).items()}
     z = {"calibration": {"before": _z_rmse(cal, before), "after": _z_rmse(cal, after)},
          "validation": {"before": _z_rmse(val, before), "after": _z_rmse(val, after)}}
-    return Calibration(new_name, results, evals, calm, valm, str(path), messages, z,
-                       correlation["matrix"] if correlation else None)
+    return Calibration(new_name, results, evals, calm, valm, str(path), messages, z, correlation)
 
 
 class _Budget(Exception):
@@ -224,7 +223,7 @@ class _Budget(Exception):
 FEASIBLE_TRIES = 2  # how often a start without a number somewhere moves halfway to the weak bounds
 
 
-def _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages) -> dict:
+def _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages) -> tuple[list, list]:
     """Bounded least squares in u = log10(parameter) on the weighted residuals (measured -
     predicted) / sigma of the calibration points. It starts in the middle of the log-space box
     (the bounds' geometric means) and, where a calibration point gives no number there (a heap
@@ -233,7 +232,7 @@ def _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages) -> dict:
     JACOBIAN_STEP decades (backwards at an upper bound, or where the forward step leaves a point
     without a number; a point without one on either side gets no slope). Stops when it converges
     or has spent ``max_evals`` sweeps (the best evaluated values are the answer either way).
-    Returns {"sigmas": per parameter, "matrix": the correlation matrix} from the Gauss-Newton
+    Returns (each parameter's sigma, the correlation matrix as nested lists) from the Gauss-Newton
     covariance at the best values, each point weighted by its measurement's sigma and the
     prediction's own error (replicates and within-run) in quadrature: the objective leaves the
     runs' noise out (a noisy evaluation must not score better), the uncertainty must not — a
@@ -294,7 +293,7 @@ def _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages) -> dict:
                         f"evaluated are the answer (--max-evals for more)")
     best_u = np.log10(min(evals, key=lambda e: e[1])[0])
     n = len(fitted)
-    nan = {"sigmas": [math.nan] * n, "matrix": np.full((n, n), math.nan).tolist()}
+    nan = ([math.nan] * n, np.full((n, n), math.nan).tolist())
     if not jacobians:
         messages.append("no Jacobian was measured: uncertainties not known")
         return nan
@@ -329,7 +328,7 @@ def _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages) -> dict:
         return nan
     corr = cov / np.outer(sd, sd)
     x = 10.0**best_u
-    return {"sigmas": [float(xi * (10.0**s - 10.0**-s) / 2) for xi, s in zip(x, sd)], "matrix": corr.tolist()}
+    return [float(xi * (10.0**s - 10.0**-s) / 2) for xi, s in zip(x, sd)], corr.tolist()
 
 
 def _curvature_sigma(evals, best):

@@ -27,8 +27,9 @@
    the strength the fit calls for read off both strengths (check_linearity).
 3. Verdicts: a misfit within the uncertainties (chi^2/N < 2), or no candidate explaining a
    third of it, is said as such; a best candidate whose response no point resolves is
-   "unresolved" (more replicates would tell). Two candidates that both explain a third or more
-   with overlapping intervals, or whose weighted responses are nearly collinear (cos > 0.95) and
+   "unresolved" — after the model and the contenders' probes were given replicates (up to
+   MAX_REPLICATES) while their responses were resolved on none of their evidence points. Two
+   candidates that both explain a third or more with overlapping intervals, or whose weighted responses are nearly collinear (cos > 0.95) and
    explain about as much, cannot be told apart by these data: the measurement not given yet
    where the two, each at its fitted strength, predict most differently is named, with both
    predictions and how well it must be known.
@@ -319,7 +320,7 @@ def joint_fits(residual, sigma, responses: list, common) -> list:
     return out
 
 
-MAX_REPLICATES = 3  # replicates a diagnosis goes to for a best candidate's unresolved response
+MAX_REPLICATES = 3  # replicates a diagnosis goes to for a contender's unresolved response
 
 
 def _model_points(run, base, meas):
@@ -391,10 +392,9 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         labels = [f"{m} {o}" for m, o in zip(points.mixture, points.observable)]
         ranking, chi2, common, weighted = rank(points.residual.to_numpy(), points.sigma.to_numpy(), labels,
                                                responses)
-        # probes get replicates until the best candidates' responses are resolved on their
-        # evidence or the cap is reached (then the verdict can say "unresolved")
-        unresolved = [e["effect"] for e in ranking if e["explained"] >= MIN_EXPLAINED][:OUTCOME_CANDIDATES]
-        unresolved = [n for n in unresolved if not _resolved_on_evidence(next(e for e in ranking if e["effect"] == n))]
+        # probes get replicates until the contenders' responses are resolved on their evidence
+        # or the cap is reached (then the verdict can say "unresolved")
+        unresolved = [e["effect"] for e in contenders(ranking) if not _resolved_on_evidence(e)]
         if not unresolved or chi2 < CHI2_NOISE or base_reps >= max(max_replicates, start):
             if unresolved and chi2 >= CHI2_NOISE and base_reps > start:
                 queue_notes.append(f"{', '.join(unresolved)}: still resolved on none of its evidence points at "
