@@ -29,8 +29,9 @@
    third of it, is said as such; a best candidate whose response no point resolves is
    "unresolved" — after the model and the contenders' probes were given replicates (up to
    MAX_REPLICATES) while their responses were resolved on none of their evidence points. Two
-   candidates that both explain a third or more with overlapping intervals, or whose weighted responses are nearly collinear (cos > 0.95) and
-   explain about as much, cannot be told apart by these data: the measurement not given yet
+   candidates that both explain a third or more with overlapping intervals, or whose weighted
+   responses are nearly collinear (cos > 0.95) and explain about as much, cannot be told apart
+   by these data: the measurement not given yet
    where the two, each at its fitted strength, predict most differently is named, with both
    predictions and how well it must be known.
 """
