@@ -31,9 +31,8 @@
    MAX_REPLICATES) while their responses were resolved on none of their evidence points. Two
    candidates that both explain a third or more with overlapping intervals, or whose weighted
    responses are nearly collinear (cos > 0.95) and explain about as much, cannot be told apart
-   by these data: the measurement not given yet
-   where the two, each at its fitted strength, predict most differently is named, with both
-   predictions and how well it must be known.
+   by these data: the measurement not given yet where the two, each at its fitted strength,
+   predict most differently is named, with both predictions and how well it must be known.
 """
 
 from __future__ import annotations
