@@ -368,11 +368,15 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     start = replicates or RESOLUTIONS[resolution].replicates
     reps = {n: start for n in names}  # each candidate's probe runs, and the model's (base_reps)
     base_reps = start
+    def queue_runs(effect_names, k):
+        """The model's and these candidates' probe runs at k replicates, in one queue."""
+        return prefetch(case, [(base.settings, base.name, plan_of(meas))]
+                        + [(s, name, plan_of(meas)) for n in effect_names for s, name in probe_models(EFFECTS[n], base)],
+                        resolution=resolution, jobs=jobs, replicates=k)
+
     # every run known before any runs, in one queue, the dearest first (issue #14: one candidate's
     # sweep after another left a core idle while each waited for its slowest run)
-    queue = prefetch(case, [(base.settings, base.name, plan_of(meas))]
-                     + [(s, name, plan_of(meas)) for n in names for s, name in probe_models(EFFECTS[n], base)],
-                     resolution=resolution, jobs=jobs, replicates=start)
+    queue = queue_runs(names, start)
     queue_notes = []
     if queue is not None and queue.ran:
         queue_notes.append(f"one queue: {queue.ran} runs on {queue.jobs} core(s) in {queue.wall_time_s / 60:.1f} min "
@@ -407,9 +411,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         queue_notes.append(f"{', '.join(unresolved)}: response resolved (|R| > {RESOLVED_SE:g} SE) on none of its "
                            f"evidence points with {base_reps - 1} replicate(s): the model and its probe ran "
                            f"again with {base_reps}")
-        prefetch(case, [(base.settings, base.name, plan_of(meas))]
-                 + [(s, name, plan_of(meas)) for n in unresolved for s, name in probe_models(EFFECTS[n], base)],
-                 resolution=resolution, jobs=jobs, replicates=base_reps)
+        queue_runs(unresolved, base_reps)
     run = run_with(base_reps)
     if not common.all():
         notes.append(f"left out (a candidate gave no number there): {', '.join(np.array(labels)[~common])}")
