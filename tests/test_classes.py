@@ -4,7 +4,7 @@ close packing, and the choice of the cheapest set within an RCP error."""
 import numpy as np
 import pytest
 
-from packcli.particles.classes import choose_classes, class_cost, class_set, evaluate
+from packcli.particles.classes import cheapest_within, choose_classes, class_cost, class_set, class_sets, evaluate
 from packcli.particles.psd import LogNormal, Monodisperse
 from packcli.particles.rcp import MONOSIZED_RCP, number_grid, rcp_fraction
 
@@ -52,11 +52,12 @@ def test_keeping_the_coarse_tail_is_free():
 
 
 def test_the_cheapest_set_within_an_rcp_error():
+    sets = class_sets(S)  # every candidate set evaluated once, for the three targets
     for err in (0.03, 0.01, 0.005):
-        c = choose_classes(S, err)
+        c = cheapest_within(sets, err)
         assert c.rcp_error <= err
         assert c.rcp_psd == pytest.approx(0.733, abs=0.005)
-    loose, tight = choose_classes(S, 0.03), choose_classes(S, 0.005)
+    loose, tight = cheapest_within(sets, 0.03), cheapest_within(sets, 0.005)
     assert tight.cost > loose.cost
     # within 0.005 of the whole PSD needs the fines below D2 (D10-D90 alone is 4 points short)
     assert tight.lo < 0.02

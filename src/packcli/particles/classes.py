@@ -86,22 +86,31 @@ CUTS_LO = (0.1, 0.05, 0.02, 0.01, 0.005, 0.002)
 CUTS_HI = (0.9, 0.99, 0.999)
 
 
+def class_sets(psd, max_k: int = 12) -> list:
+    """Every class set of ``psd`` (both rules, the cuts above, 1..max_k classes), evaluated: what
+    choose_classes picks from, kept so that several error targets need one evaluation."""
+    full = rcp_fraction(*number_grid(psd))
+    return [evaluate(psd, k, lo, hi, rule, full)
+            for rule in RULES for lo in CUTS_LO for hi in CUTS_HI for k in range(1, max_k + 1)]
+
+
+def cheapest_within(sets, max_error: float) -> ClassChoice:
+    """The cheapest of ``sets`` whose RCP is within ``max_error`` of the whole PSD's; ValueError
+    with the closest one if none is."""
+    best, closest = None, None
+    for c in sets:
+        if closest is None or c.rcp_error < closest.rcp_error:
+            closest = c
+        if c.rcp_error <= max_error and (best is None or c.cost < best.cost):
+            best = c
+    if best is None:
+        raise ValueError(f"no class set of up to {max(c.k for c in sets)} classes comes within {max_error:g} of the "
+                         f"PSD's RCP {closest.rcp_psd:.4f} (closest: {closest.rcp:.4f}, {closest.k} {closest.rule} "
+                         f"classes {closest.lo:g}-{closest.hi:g})")
+    return best
+
+
 def choose_classes(psd, max_error: float, max_k: int = 12) -> ClassChoice:
     """The cheapest class set (over both rules, the cuts above and 1..max_k classes) whose RCP is
     within ``max_error`` of the whole PSD's; ValueError with the closest one if none is."""
-    full = rcp_fraction(*number_grid(psd))
-    best, closest = None, None
-    for rule in RULES:
-        for lo in CUTS_LO:
-            for hi in CUTS_HI:
-                for k in range(1, max_k + 1):
-                    c = evaluate(psd, k, lo, hi, rule, full)
-                    if closest is None or c.rcp_error < closest.rcp_error:
-                        closest = c
-                    if c.rcp_error <= max_error and (best is None or c.cost < best.cost):
-                        best = c
-    if best is None:
-        raise ValueError(f"no class set of up to {max_k} classes comes within {max_error:g} of the PSD's RCP "
-                         f"{full:.4f} (closest: {closest.rcp:.4f}, {closest.k} {closest.rule} classes "
-                         f"{closest.lo:g}-{closest.hi:g})")
-    return best
+    return cheapest_within(class_sets(psd, max_k), max_error)

@@ -63,11 +63,14 @@ def pack_rods(lengths, gap_factor: float = GAP_FACTOR) -> float:
     """Steps 3-4 on rods sorted longest first: the packing fraction of the line."""
     lengths = np.asarray(lengths, float)
     f = gap_factor
-    gaps = [-f * lengths[0]]  # a max-heap by negation
-    for length in lengths[1:]:
-        g = -heapq.heappop(gaps)
-        heapq.heappush(gaps, -f * length)
-        heapq.heappush(gaps, -max(g - (1.0 + f) * length, f * length))
+    rods = lengths.tolist()  # Python floats: the loop below is the cost of every RCP number
+    gaps = [-f * rods[0]]  # a max-heap by negation
+    push, replace_largest = heapq.heappush, heapq.heapreplace
+    for length in rods[1:]:
+        # the largest gap g takes the rod: it leaves f L on one side (pushed in g's place, one
+        # heap operation instead of a pop and a push) and the rest of g on the other
+        g = -replace_largest(gaps, -f * length)
+        push(gaps, -max(g - (1.0 + f) * length, f * length))
     total_rods = float(lengths.sum())
     return total_rods / (total_rods - float(np.sum(gaps)))
 
