@@ -58,6 +58,8 @@ def test_model_file_switches_effects_on(case_dir):
     ("[effects.rolling_resistance]\n", "effects.rolling_resistance.coefficient: missing"),
     ('[effects.rolling_resistance]\ncoefficient = "high"\n', "must be a number"),
     ("[contact]\nrestitution = 2.0\n", "contact.restitution: must be <= 0.99"),
+    ("[pour]\ninsert_volume_fraction = 0.6\n", "pour.insert_volume_fraction: must be <= 0.35"),
+    ("[pour]\nheight = 3\n", "pour.height: unknown"),
 ])
 def test_bad_model_files(case_dir, text, msg):
     (case_dir / "models" / "bad.toml").write_text(text)
@@ -65,6 +67,29 @@ def test_bad_model_files(case_dir, text, msg):
     with pytest.raises(InputError, match=msg) as e:
         load_model(case, "bad")
     assert "bad.toml" in str(e.value)
+
+
+def test_a_model_file_pours_another_way_and_a_calibrated_copy_keeps_it(case_dir):
+    """[pour] (the twins' other pour): a more dilute rain of the same mass, so a taller insertion
+    region by the ratio of the fractions; model_text writes it back as load_model reads it."""
+    from packcli.dem.models import model_text
+
+    (case_dir / "models" / "rain.toml").write_text('[model]\ndescription = "dilute pour"\n'
+                                                  "[pour]\ninsert_volume_fraction = 0.14\n")
+    case = load_case(case_dir)
+    m = load_model(case, "rain")
+    assert m.pour == {"insert_volume_fraction": 0.14} and m.settings.insert_volume_fraction == 0.14
+    for experiment, room in (("fill", 1.0), ("repose", 0.0)):
+        s0 = build_setup(case, "1:1", experiment, resolution="quick")
+        s1 = build_setup(case, "1:1", experiment, resolution="quick", settings=m.settings)
+        g0, g1 = s0.geometry, s1.geometry
+        assert g1["solid_mass_kg"] == g0["solid_mass_kg"]
+        # the fill's region has one largest diameter of head room above the rain; the funnel's none
+        extra = room * max(c.diameter_m for c in s0.classes)
+        h0, h1 = (g["insert_z_hi_m"] - g["insert_z_lo_m"] - extra for g in (g0, g1))
+        assert h1 / h0 == pytest.approx(0.35 / 0.14, rel=1e-9)
+    (case_dir / "models" / "copy.toml").write_text(model_text("copy", {}, None, (), m.pour))
+    assert load_model(load_case(case_dir), "copy").settings.insert_volume_fraction == 0.14
 
 
 def test_unknown_model_name(case_dir):

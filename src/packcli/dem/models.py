@@ -9,11 +9,17 @@ a deck that another model already ran to the end is taken from there (dem/runner
     friction = 0.5
     [effects.cohesion]
     cohesion_energy_density = 2e4
+    [pour]                          # how the powder is poured (optional)
+    insert_volume_fraction = 0.15   # created at this solid fraction, then falls (default 0.35)
+
+A ``[pour]`` table models another way of filling the same apparatus: a lower insertion fraction
+is a taller, more dilute rain whose particles land faster. It is how the twin tests make data in a
+pour no candidate has (tests/test_independent_twins.py).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..case import validate as v
@@ -31,6 +37,13 @@ class ModelFile:
     description: str = ""
     file: Path | None = None
     contact: dict = field(default_factory=dict)  # the file's [contact] overrides, as validated numbers
+    pour: dict = field(default_factory=dict)  # the file's [pour] overrides, as validated numbers
+
+
+# [pour] keys and their ranges: insert/pack does not reach a solid fraction much above 0.35 with
+# overlapcheck (random sequential addition of spheres jams near 0.38), and below 0.05 the rain is
+# seven times taller than the default's for the same bed
+POUR_KEYS = {"insert_volume_fraction": (0.05, 0.35)}
 
 
 def check_model_name(name: str, field: str = "--model") -> str:
@@ -55,12 +68,17 @@ def load_model(case, name: str = "baseline") -> ModelFile:
         raise InputError(f"no model file (expected {path})", field="--model")
     f = str(path)
     raw = parse_toml(path)
-    v.check_keys(raw, {"model", "contact", "effects"}, file=f, field="")
+    v.check_keys(raw, {"model", "contact", "effects", "pour"}, file=f, field="")
     meta = v.get_table(raw, "model", file=f, field="", default={})
     v.check_keys(meta, {"description"}, file=f, field="model")
     desc = v.get_str(meta, "description", file=f, field="model", default="")
     contact = v.get_table(raw, "contact", file=f, field="", default={})
     settings = with_contact(case.dem, contact, file=f, field="contact")
+    pour_table = v.get_table(raw, "pour", file=f, field="", default={})
+    v.check_keys(pour_table, set(POUR_KEYS), file=f, field="pour")
+    pour = {k: v.get_number(pour_table, k, file=f, field="pour", lo=lo, hi=hi)
+            for k, (lo, hi) in POUR_KEYS.items() if k in pour_table}
+    settings = replace(settings, **pour)
     effects = {}
     for ename, values, fld in v.named_tables(v.get_table(raw, "effects", file=f, field="", default={}), "effects",
                                              file=f):
@@ -74,12 +92,13 @@ def load_model(case, name: str = "baseline") -> ModelFile:
     except InputError as exc:
         raise InputError(exc.detail, file=f, field="effects") from None
     return ModelFile(name, settings, effects, desc, path,
-                     {k: x if isinstance(x, str) else float(x) for k, x in contact.items()})
+                     {k: x if isinstance(x, str) else float(x) for k, x in contact.items()}, pour)
 
 
-def model_text(description: str, effects: dict, contact: dict | None = None, comments=()) -> str:
-    """A model file's TOML: the description, the [contact] overrides and one [effects.NAME]
-    table per effect. load_model reads back what this writes, to the last bit: numbers are written
+def model_text(description: str, effects: dict, contact: dict | None = None, comments=(),
+               pour: dict | None = None) -> str:
+    """A model file's TOML: the description, the [contact] and [pour] overrides and one
+    [effects.NAME] table per effect. load_model reads back what this writes, to the last bit: numbers are written
     as the shortest text that round-trips (repr), so a calibrated value renders the decks its
     calibration ran, and a sweep of the file finds them cached."""
     import json
@@ -90,6 +109,9 @@ def model_text(description: str, effects: dict, contact: dict | None = None, com
     if contact:
         lines.append("[contact]")
         lines += [f"{k} = {json.dumps(x) if isinstance(x, str) else repr(float(x))}" for k, x in contact.items()]
+    if pour:
+        lines.append("[pour]")
+        lines += [f"{k} = {float(x)!r}" for k, x in pour.items()]
     for name, values in effects.items():
         lines.append(f"[effects.{name}]")
         lines += [f"{k} = {float(x)!r}" for k, x in values.items()]
@@ -97,11 +119,11 @@ def model_text(description: str, effects: dict, contact: dict | None = None, com
 
 
 def write_model(case, name: str, *, description: str, effects: dict, contact: dict | None = None,
-                comments=()) -> Path:
+                comments=(), pour: dict | None = None) -> Path:
     """Write CASE/models/NAME.toml (atomically) and check that it loads as written."""
     from ..fileio import write_text
 
     check_model_name(name)
-    path = write_text(model_path(case, name), model_text(description, effects, contact, comments))
+    path = write_text(model_path(case, name), model_text(description, effects, contact, comments, pour))
     load_model(case, name)
     return path

@@ -197,7 +197,7 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
     path = write_model(case, new_name, description=f"{base.name} + {' + '.join(effect_names)} calibrated on "
                        f"{' '.join(on)}",
                        effects={**base.effects, **{f.effect: {f.parameter: f.value} for f in results}},
-                       contact=base.contact,
+                       contact=base.contact, pour=base.pour,
                        comments=[f"written by packcli calibrate: {', '.join(effect_names)} fitted on {', '.join(on)} "
                                  f"at resolution {resolution} ({len(evals)} evaluations)"]
                        + [f"{f.parameter} = {f.value:.6g} +- {f.sigma:.2g} {f.unit}" for f in results]
