@@ -29,6 +29,9 @@ TRUTHS = {
     "cohesion": '[contact]\ncohesion_model = "sjkr2"\n[effects.cohesion]\ncohesion_energy_density = 1e4\n',
     "none": "",
     "pair": "[effects.rolling_resistance]\ncoefficient = 0.3\n[effects.cohesion]\ncohesion_energy_density = 2e4\n",
+    # another pour: the candidates' own rolling model, but poured as a more dilute rain than the
+    # model pours (model files' [pour]; 0.35 is the model's insertion fraction)
+    "rolling_pour": "[effects.rolling_resistance]\ncoefficient = 0.4\n[pour]\ninsert_volume_fraction = 0.25\n",
 }
 CANDIDATES = "cohesion,rolling_resistance,wall_friction"
 
@@ -47,17 +50,20 @@ def diagnosis(case, truth):
     runner = CliRunner()
     data = case / f"synth_{truth}.csv"
     res = runner.invoke(main, ["synth", str(case), "--truth", f"truth_{truth}", "--seed", "5", "-o", str(data),
-                               "--mixtures", "1:0,1:1,0:1", "--jobs", "2"])
+                               "--mixtures", "1:0,1:1,0:1", "--repose-mixtures", "1:0,0:1", "--jobs", "2"])
     assert res.exit_code == 0, res.output
+    # heaps of the pure powders only, as the paper measured them (the 1:1 heap is the dearest run)
+    assert {l.split(",")[0] for l in data.read_text().splitlines() if ",repose_deg," in l} <= {"1:0", "0:1"}
     res = runner.invoke(main, ["diagnose", str(case), "--measurements", str(data), "--candidates", CANDIDATES,
                                "--jobs", "2", "--json"])
     assert res.exit_code == 0, res.output
     return json.loads(res.output)
 
 
-@pytest.mark.parametrize("hidden", ["rolling_resistance", "cohesion"])
-def test_an_effect_hidden_in_another_model_form_is_found_or_declared_inseparable(twin_case, hidden):
-    d = diagnosis(twin_case, hidden)
+@pytest.mark.parametrize("truth, hidden", [("rolling_resistance", "rolling_resistance"), ("cohesion", "cohesion"),
+                                           ("rolling_pour", "rolling_resistance")])
+def test_an_effect_hidden_in_another_model_form_is_found_or_declared_inseparable(twin_case, truth, hidden):
+    d = diagnosis(twin_case, truth)
     assert d["chi2_per_point"] > 4  # the model misses the truth beyond the noise
     top = d["ranking"][0]
     if d["verdict"] == "explained":
@@ -103,14 +109,11 @@ def test_two_hidden_effects_calibrated_together_trade_off_and_lower_both_errors(
 
     from click.testing import CliRunner
 
-    full = twin_case / "synth_pair.csv"
+    data = twin_case / "synth_pair.csv"
     runner = CliRunner()
-    res = runner.invoke(main, ["synth", str(twin_case), "--truth", "truth_pair", "--seed", "5", "-o", str(full),
-                               "--mixtures", "1:0,1:1,0:1", "--jobs", "2"])
+    res = runner.invoke(main, ["synth", str(twin_case), "--truth", "truth_pair", "--seed", "5", "-o", str(data),
+                               "--mixtures", "1:0,1:1,0:1", "--repose-mixtures", "1:0,0:1", "--jobs", "2"])
     assert res.exit_code == 0, res.output
-    data = twin_case / "synth_pair_pure_heaps.csv"
-    data.write_text("".join(line for line in full.read_text().splitlines(keepends=True)
-                            if not line.startswith("1:1,repose_deg,")))
     res = runner.invoke(main, ["calibrate", str(twin_case), "--measurements", str(data),
                                "--add", "cohesion,rolling_resistance", "--on", "bulk_pf,repose_deg", "--jobs", "2"])
     assert res.exit_code == 0, res.output

@@ -45,6 +45,17 @@ def test_outputs_never_replace_an_input_of_the_case(runner, paper, small):
     assert not (small / "results").exists()
 
 
+@pytest.mark.parametrize("args, msg", [
+    (["--observables", "tap_pf", "--repose-mixtures", "0:1"], "--repose-mixtures: heap mixtures given, but repose_deg"),
+    (["--repose-mixtures", "0:1,2:1"], "--repose-mixtures: '2:1' is not a mixture of the case"),
+])
+def test_synth_heap_mixtures_that_cannot_be_made_are_one_line_before_any_run(runner, small, args, msg):
+    out = small / "synth.csv"
+    line = _one_line(runner.invoke(main, ["synth", str(small), "--truth", "baseline", "-o", str(out)] + args))
+    assert msg in line, line
+    assert not out.exists() and not (small / "results").exists()
+
+
 def test_a_comparison_folder_is_written_all_or_none(runner, paper, tmp_path):
     out = tmp_path / "out"
     (out / "metrics.json").mkdir(parents=True)

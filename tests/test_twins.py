@@ -43,7 +43,7 @@ def test_hidden_effect_is_found_and_recovered(twin_case, runner, hidden):
     _, cal_on, validate_on = TWINS[hidden]
     data = twin_case / f"synth_same_{hidden}.csv"
     res = runner.invoke(main, ["synth", str(twin_case), "--truth", f"same_{hidden}", "--seed", "5", "-o", str(data),
-                               "--mixtures", "1:0,1:1,0:1", "--jobs", "2"])
+                               "--mixtures", "1:0,1:1,0:1", "--repose-mixtures", "1:0,0:1", "--jobs", "2"])
     assert res.exit_code == 0, res.output + str(res.stderr)
     candidates = "cohesion,rolling_resistance"
     res = runner.invoke(main, ["diagnose", str(twin_case), "--measurements", str(data), "--candidates", candidates,

@@ -329,17 +329,20 @@ RESOLUTION = click.Choice(["quick", "default", "fine"])
 @click.option("--observables", type=CommaList(), default="tap_pf,bulk_pf,repose_deg", show_default=True)
 @click.option("--mixtures", type=CommaList(), default=None,
               help="Comma-separated (default: all; repose where the case measured it).")
+@click.option("--repose-mixtures", type=CommaList(), default=None,
+              help="Comma-separated mixtures whose angle of repose is made (default: as --mixtures; the paper "
+              "measured the pure powders' heaps only).")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @interruptible
 @handle_errors
-def synth(case, truth, noise, seed, out_path, observables, mixtures, resolution, jobs):
+def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixtures, resolution, jobs):
     """Write measurements made by a 'truth' DEM model plus noise, in the measurement schema: data
     with a hidden effect."""
     from .workflows import run_synth
 
     _, rows = run_synth(case, truth, out_path, noise_items=noise, seed=seed, observables=observables,
-                        mixtures=mixtures, resolution=resolution, jobs=jobs)
+                        mixtures=mixtures, repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs)
     click.echo(f"wrote {out_path}: {len(rows)} observations from truth model {truth}")
 
 

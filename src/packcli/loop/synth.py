@@ -39,20 +39,38 @@ def parse_noise(items) -> dict[str, float]:
 
 
 def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf", "bulk_pf", "repose_deg"),
-               mixtures=None, resolution="quick", jobs=1, replicates=1) -> tuple[str, list]:
-    """Run the truth model and return (CSV text, rows). Nothing is written here."""
+               mixtures=None, repose_mixtures=None, resolution="quick", jobs=1, replicates=1) -> tuple[str, list]:
+    """Run the truth model and return (CSV text, rows). Nothing is written here. The angle of
+    repose is made for ``repose_mixtures`` where given (the paper measured the pure powders' heaps
+    only), else for ``mixtures``."""
+    import pandas as pd
+
     from ..dem.models import load_model
     from ..dem.sweep import run_sweep
 
     for o in observables:
         if o not in SYNTHESISED:
             raise InputError(f"synth makes {', '.join(SYNTHESISED)}, not {o!r}", field="--observables")
+    if repose_mixtures is not None and "repose_deg" not in observables:
+        raise InputError("heap mixtures given, but repose_deg is not among --observables", field="--repose-mixtures")
+    for mix in repose_mixtures or []:  # before any run: the second sweep would find it after the first
+        if mix not in case.mixtures:
+            raise InputError(f"{mix!r} is not a mixture of the case ({', '.join(case.mixtures)})",
+                             field="--repose-mixtures")
     m = load_model(case, truth)
     experiments = sorted({MEASURED_BY[o] for o in observables}, key=list(EXPERIMENTS).index)
-    res = run_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
-                    settings=m.settings, model=f"truth-{m.name}", seed_offset=TRUTH_SEED_OFFSET + 10 * seed)
+    # one sweep per set of mixtures: the heaps' own where they are given
+    groups = [(experiments, mixtures)]
+    if repose_mixtures is not None:
+        groups = [([e for e in experiments if e != MEASURED_BY["repose_deg"]], mixtures),
+                  ([MEASURED_BY["repose_deg"]], repose_mixtures)]
+    sweeps = [run_sweep(case, exps, mixes, resolution=resolution, replicates=replicates, jobs=jobs,
+                        settings=m.settings, model=f"truth-{m.name}", seed_offset=TRUTH_SEED_OFFSET + 10 * seed)
+              for exps, mixes in groups if exps]
     rng = np.random.default_rng(seed)
-    table = res.results
+    table = pd.concat([s.results for s in sweeps], ignore_index=True)
+    planned = [r for s in sweeps for r in s.planned]
+    statuses = [st for s in sweeps for st in s.runs]
     rows = []
     for mix in case.mixtures:
         for obs in observables:
@@ -63,7 +81,7 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
             if math.isfinite(v):
                 rows.append((mix, obs, v + rng.normal(0.0, noise[obs]) if noise[obs] > 0 else v, noise[obs]))
             elif obs == "repose_deg":
-                runs = [st for r, st in zip(res.planned, res.runs)
+                runs = [st for r, st in zip(planned, statuses)
                         if r.meta["mixture"] == mix and r.meta["experiment"] == MEASURED_BY[obs]]
                 if runs and all(st.failure == "no_flow" for st in runs):
                     rows.append((mix, obs, "no_flow", noise[obs]))
@@ -80,13 +98,13 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
 
 
 def run_synth(case_path, truth, out_path, *, noise_items=(), seed=1, observables=None, mixtures=None,
-              resolution="quick", jobs=1):
+              repose_mixtures=None, resolution="quick", jobs=1):
     from ..case.loader import load_case
 
     case = load_case(case_path)
     case.refuse_overwriting_inputs([out_path])
     text, rows = synthesise(case, truth, noise=parse_noise(noise_items), seed=seed,
                             observables=tuple(observables or ("tap_pf", "bulk_pf", "repose_deg")), mixtures=mixtures,
-                            resolution=resolution, jobs=jobs)
+                            repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs)
     write_text(out_path, text)
     return case, rows
