@@ -208,8 +208,11 @@ def test_partial_folder_is_never_taken_as_finished(tmp_path, dem_case, liggghts)
 
 
 def test_cohesive_powder_arches_over_a_narrow_orifice(tmp_path, dem_case, liggghts):
-    # measured: SJKR cohesion 3e5 J/m3 with a 4-diameter orifice holds ~95 % of the powder in the
-    # funnel; the run is recorded as no flow with the fraction that passed, and gives no angle
+    # measured: SJKR cohesion 3e5 J/m3 with a 4-diameter orifice holds ~98 % of the powder in the
+    # funnel; the run is recorded as no flow with the fraction that passed, and gives no angle. The
+    # arch jiggles (its kinetic energy grows, the gate never closes): the deck ends it once the pour's
+    # expected time has passed with too little through to reach the no-flow threshold by the cap
+    # (measured: 254 of 762 chunks, a third of the time the cap took)
     import dataclasses
 
     from packcli.dem.experiments import read_results
@@ -228,6 +231,7 @@ def test_cohesive_powder_arches_over_a_narrow_orifice(tmp_path, dem_case, ligggh
     st = execute(r, tmp_path, read_results=read_results, timeout_s=600)
     assert st.failure == "no_flow", (st.status, st.failure, st.message)
     assert st.result["passed_fraction"] < 0.5 and "repose_deg" not in st.result
+    assert st.stage_chunks["heap"] < r.meta["max_chunks"] / 2  # stopped as arched, long before the cap
 
 
 def test_side_walls_loosen_the_packing(dem_runs):

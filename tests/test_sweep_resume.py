@@ -80,7 +80,7 @@ def test_killed_sweep_resumes_without_recomputing_finished_runs(case, sig):
     # a half-written run is never taken as finished
     for part in _partials(case):
         assert not (_runs_dir(case) / part.name[1:-len(".partial")] / "status.json").exists()
-    q = _sweep(case)
+    q = _sweep(case, "--jobs", "2")  # the rest on both cores: what is cached does not depend on it
     out, err = q.communicate(timeout=600)
     assert q.returncode == 0, err
     manifest = json.loads((_runs_dir(case).parent / "manifest.json").read_text())
@@ -92,7 +92,7 @@ def test_killed_sweep_resumes_without_recomputing_finished_runs(case, sig):
 
 
 def test_second_sweep_on_the_same_case_refuses(case):
-    p = _sweep(case)
+    p = _sweep(case, "--jobs", "2")
     assert _wait_for(lambda: _partials(case) or _finished(case))
     q = _sweep(case)
     out, err = q.communicate(timeout=60)

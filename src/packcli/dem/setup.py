@@ -172,6 +172,7 @@ class RunSetup:
     chunk_steps: int
     max_chunks: int
     stage_caps: list  # each settle stage's cap in chunks (Experiment.stage_caps)
+    pour_chunks: int  # chunks of the pour's expected time: the fall, and a funnel's Beverloo discharge
     settle_ke_ratio: float
     geometry: dict = field(default_factory=dict)
     protocol: dict = field(default_factory=dict)
@@ -318,6 +319,7 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     chunk_steps = max(200, int(math.ceil(chunk_time / dt)))
     max_chunks = max(2, int(math.ceil(max(s.max_settle_time_s, 3 * fall_time) / (chunk_steps * dt))))
     caps = exp.stage_caps(protocol, max_chunks, chunk_steps * dt)
+    pour_chunks = max(1, int(math.ceil(fall_time / (chunk_steps * dt))))
     stages = len(caps)
     cost = n_est * sum(caps) * chunk_steps  # the time caps of every stage: the worst case
     if cost > s.max_particle_steps:
@@ -336,6 +338,6 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     classes_rcp = class_report(case, mixture, classes, s)
     return RunSetup(experiment, mixture, resolution, int(seed), n_types, wall_type, classes, density, asdict(s.contact),
                     effects, dt, ts, d_min, d_max, m_mean, d_mean, n_est, chunk_steps, max_chunks, caps,
-                    exp.settle_ke_ratio(s), geometry, protocol, int(mpi), **model,
+                    pour_chunks, exp.settle_ke_ratio(s), geometry, protocol, int(mpi), **model,
                     insert_volume_fraction=s.insert_volume_fraction, plate_type=plate_type, class_rcp=classes_rcp,
                     convergence=exp.convergence(geometry, classes_rcp["rcp_psd"] - classes_rcp["rcp_classes"]))

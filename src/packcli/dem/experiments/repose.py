@@ -105,7 +105,7 @@ def funnel_layout(case, s, d_max, density, apparatus) -> Layout:
     rho_b = 0.6 * density
     w = 0.58 * rho_b * math.sqrt(GRAVITY) * max(2 * r_o - 1.4 * d_max, 0.5 * d_max) ** 2.5
     fall_time = math.sqrt(2 * (z_ins + h_ins) / GRAVITY) + geometry["solid_mass_kg"] / w
-    return Layout(geometry, {}, v_max, v_solid, fall_time)
+    return Layout(geometry, {"no_flow_fraction": NO_FLOW_FRACTION}, v_max, v_solid, fall_time)
 
 
 def _frustum_triangles(r_bottom, r_top, z_bottom, z_top, n=48):
