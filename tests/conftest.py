@@ -105,7 +105,17 @@ def dem_runs(tmp_path_factory, liggghts, dem_case):
             cache[key] = (r, execute(r, base, timeout_s=600, read_results=read_results))
         return cache[key]
 
+    def many(requests, jobs=2):
+        """Several runs, ``requests`` = [(experiment, mixture, {keyword arguments of get})], the
+        ones not yet cached run ``jobs`` at a time (each is one LIGGGHTS process): a test that
+        needs eight seeds waits for four runs' time, not eight."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(jobs) as pool:
+            return list(pool.map(lambda r: get(r[0], r[1], **r[2]), requests))
+
     get.base = base
+    get.many = many
     return get
 
 

@@ -50,8 +50,8 @@ def test_cohesive_powder_packs_looser(dem_runs):
 def test_repose_angle_rises_with_rolling_friction(dem_runs):
     # the particles' rolling friction alone: the walls and the plate (part of the walls here) keep
     # the case's 0.1 (measured: 9.9 deg at 0.3, 16.7 deg at 0.6)
-    _, low = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.3}})
-    _, high = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.6}})
+    (_, low), (_, high) = dem_runs.many([("repose", "0:1", dict(effects={"rolling_resistance": {"coefficient": c}}))
+                                         for c in (0.3, 0.6)])
     assert low.ok and high.ok, (low.failure, low.message, high.failure, high.message)
     assert 3 < low.result["repose_deg"] < high.result["repose_deg"] < 60
     assert high.result["passed_fraction"] > 0.9
@@ -261,7 +261,7 @@ def test_one_beds_own_error_is_the_scatter_between_seeds(dem_runs):
     0.0070 (tapped), rms within-run SE 0.0068 and 0.0075; slabs in height gave 2x too much."""
     import numpy as np
 
-    runs = [dem_runs("tap", "0:1", seed=s)[1] for s in range(1, 9)]
+    runs = [st for _, st in dem_runs.many([("tap", "0:1", dict(seed=s)) for s in range(1, 9)])]
     assert all(st.ok for st in runs)
     for value, own in (("bulk_pf", "bulk_pf_sem"), ("tap_pf_last", "tap_pf_last_sem")):
         spread = np.std([st.result[value] for st in runs], ddof=1)
@@ -275,8 +275,8 @@ def test_one_heaps_sector_scatter_is_about_the_scatter_between_seeds(dem_runs):
     4.8 deg: it errs wide, not narrow."""
     import numpy as np
 
-    heaps = [dem_runs("repose", "0:1", seed=s, effects={"rolling_resistance": {"coefficient": 0.6}})[1]
-             for s in range(1, 9)]
+    heaps = [st for _, st in dem_runs.many([("repose", "0:1", dict(seed=s, effects={"rolling_resistance": {
+        "coefficient": 0.6}})) for s in range(1, 9)])]
     ok = [st.result for st in heaps if st.ok]
     assert len(ok) >= 6
     spread = np.std([r["repose_deg"] for r in ok], ddof=1)

@@ -142,14 +142,15 @@ def test_liggghts_edinburgh_rebound_is_the_plastic_restitution(tmp_path, liggght
 
 @pytest.mark.liggghts
 def test_adhesive_powder_packs_looser_and_arches_the_funnel(dem_runs):
-    _, none = dem_runs("fill", "0:1", effects={"adhesion_eepa": {"surface_energy": 1e-9}})
-    _, sticky = dem_runs("fill", "0:1", effects={"adhesion_eepa": {"surface_energy": 2e-2}}, max_settle_time_s=1.0)
+    (_, none), (_, sticky), (_, flows), (_, arch) = dem_runs.many([
+        ("fill", "0:1", dict(effects={"adhesion_eepa": {"surface_energy": 1e-9}})),
+        ("fill", "0:1", dict(effects={"adhesion_eepa": {"surface_energy": 2e-2}}, max_settle_time_s=1.0)),
+        ("repose", "1:0", dict(effects={"adhesion_eepa": {"surface_energy": 1e-9}})),
+        ("repose", "1:0", dict(effects={"adhesion_eepa": {"surface_energy": 1e-2}}))])
     assert none.ok and sticky.ok, (none.message, sticky.message)
     # measured: 0.47 -> 0.43 on this 136-sphere bed (replicate sd 0.01)
     assert sticky.result["bulk_pf"] < none.result["bulk_pf"] - 0.02
     # without adhesion the funnel discharges and leaves a heap; with it the powder arches over the
     # orifice (measured here: flows up to 3e-3 J/m2, arches from 5e-3) - never a number
-    _, flows = dem_runs("repose", "1:0", effects={"adhesion_eepa": {"surface_energy": 1e-9}})
-    _, arch = dem_runs("repose", "1:0", effects={"adhesion_eepa": {"surface_energy": 1e-2}})
     assert flows.ok and flows.result["passed_fraction"] > 0.9, (flows.failure, flows.message)
     assert not arch.ok and arch.failure == "no_flow" and "repose_deg" not in (arch.result or {})

@@ -138,22 +138,21 @@ def test_shape_is_a_diagnose_candidate(dem_case, tmp_path):
 # ---------------------------------------------------------------- real runs
 
 
-def _runs(dem_runs, experiment, aspect, seeds):
-    out = []
-    for seed in seeds:
-        effects = {"shape": {"aspect_ratio": aspect}} if aspect > 1 else {}
-        _, st = dem_runs(experiment, "0:1", effects=effects, seed=seed, insert_volume_fraction=0.2)
+def _runs(dem_runs, experiment, aspects, seeds):
+    """For each aspect ratio, the results of its runs on ``seeds`` (all of them two at a time)."""
+    requests = [(experiment, "0:1", dict(effects={"shape": {"aspect_ratio": a}} if a > 1 else {}, seed=seed,
+                                         insert_volume_fraction=0.2)) for a in aspects for seed in seeds]
+    runs = dem_runs.many(requests)
+    for _, st in runs:
         assert st.ok, (st.status, st.failure, st.message)
-        out.append(st.result)
-    return out
+    return [[st.result for _, st in runs[i * len(seeds):(i + 1) * len(seeds)]] for i in range(len(aspects))]
 
 
 @pytest.mark.liggghts
 def test_rods_of_aspect_ratio_1_5_pour_denser_than_spheres_of_their_volume(dem_runs):
     # both poured from the same looser insertion region (the shape effect's), so the beds are of
     # one size: 162 particles of the L powder
-    spheres = _runs(dem_runs, "fill", 1.0, (1, 2, 3))
-    rods = _runs(dem_runs, "fill", 1.5, (1, 2, 3))
+    spheres, rods = _runs(dem_runs, "fill", (1.0, 1.5), (1, 2, 3))
     assert {r["particles"] for r in spheres} == {162} and {r["particles"] for r in rods} == {324}
     # Baule et al. 2013, Williams & Philipse 2003: near aspect ratio 1.5 elongated particles pack
     # denser than spheres (measured here: +2 points, each rod bed above each sphere bed)
@@ -164,8 +163,7 @@ def test_rods_of_aspect_ratio_1_5_pour_denser_than_spheres_of_their_volume(dem_r
 
 @pytest.mark.liggghts
 def test_rods_hold_a_steeper_heap_than_spheres_of_their_volume(dem_runs):
-    spheres = _runs(dem_runs, "repose", 1.0, (1,))
-    rods = _runs(dem_runs, "repose", 2.0, (1,))
+    spheres, rods = _runs(dem_runs, "repose", (1.0, 2.0), (1,))
     # elongated particles interlock (measured: spheres ~1-5 deg with rolling 0.1, rods of aspect 2 ~26 deg)
     assert rods[0]["repose_deg"] > spheres[0]["repose_deg"] + 10.0
     assert rods[0]["passed_fraction"] > 0.9  # the funnel still empties
@@ -175,6 +173,6 @@ def test_rods_hold_a_steeper_heap_than_spheres_of_their_volume(dem_runs):
 def test_taps_compact_a_bed_of_rods(dem_runs):
     # setting the spheres' velocities moved no clump (a rod bed's tap PF was its bulk PF exactly);
     # a tap is one step of stronger gravity for clumps (measured: 0:1 rods 53.5 -> 55.3 %)
-    (rods,) = _runs(dem_runs, "tap", 1.5, (1,))
+    ((rods,),) = _runs(dem_runs, "tap", (1.5,), (1,))
     assert rods["tap_pf"] > rods["bulk_pf"] + 0.005
     assert len(set(np.round(rods["compaction_curve"], 6))) > 1
