@@ -6,13 +6,16 @@ effect first or say that it cannot separate it from another; it must never give 
 the wrong effect. Real runs on the small case at quick; the model's and its probes' runs are
 shared by the twins (one case), each truth runs on seeds of its own (synth: 1000+).
 
-Measured when written (seed 5): hidden rolling (epsd2, 0.4) -> cohesion 73 % (57-86 %), rolling
-36 % (19-58 %), "cannot separate"; hidden weak cohesion (sjkr2, 1e4 J/m3) -> cohesion 61 %
-(45-75 %) first, rolling 37 %, "cannot separate"; no hidden effect -> chi2/N 1.3, within the
-noise; both hidden in the candidates' own forms (cohesion 2e4, rolling 0.3) -> the joint fit's
-best by AICc is the pair (cohesion 4.0e4, rolling 0.22; each alone: AICc 25.6 and more); the
-pair calibrated together (calibrate --add cohesion,rolling_resistance) lowers both errors and
-trades the two off (correlation -0.89), at cohesion 5.1e4 +- 2.9e4 and rolling 0.11 +- 0.08.
+Measured when written (seed 5; bulk and tap PF of every mixture, heaps of the pure powders):
+hidden rolling (epsd2, 0.4) -> cohesion 76 % (60-89 %), rolling 45 % (23-69 %), "cannot
+separate", the 1:1 heap would (9.6 against 15 deg); hidden weak cohesion (sjkr2, 1e4 J/m3) ->
+cohesion 64 % (47-79 %) first, rolling 50 %, "cannot separate"; hidden rolling (0.4) poured as a
+rain of 0.25 -> chi2/N 3.0 (the denser pour offsets the loosening), rolling 64 % first, cohesion
+40 %, "cannot separate"; no hidden effect -> chi2/N 1.3, within the noise; both hidden in the
+candidates' own forms (cohesion 2e4, rolling 0.3), with the 1:1 heap -> the joint fit's best by
+AICc is the pair (cohesion 4.0e4, rolling 0.22; cohesion alone: AICc 25.6); the pair calibrated
+together (calibrate --add cohesion,rolling_resistance) lowers both errors and trades the two off
+(correlation -0.89), at cohesion 5.1e4 +- 2.9e4 and rolling 0.11 +- 0.08.
 The case (a copy of tests/data/dem_case) is shared with tests/test_twins.py.
 """
 

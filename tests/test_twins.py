@@ -32,10 +32,10 @@ def twin_case(shared_twin_case):
     return d
 
 
-# Measured (session 9, seed 5): the hidden cohesion is ranked first and calibrated to 6.4e4 J/m3
-# for 6e4; the calibration points' RMS of residual/sigma falls 7.17 -> 1.15, the validation's
-# 7.05 -> 3.99 (0.57: the coarse heap is bistable on the smooth plate and does not follow), short
-# of the halving the mission asks. Until issue #13 this ran as an expected failure on that
+# Measured (seed 5, heaps of the pure powders only): the hidden cohesion is ranked first and
+# calibrated to 6.5e4 J/m3 for 6e4; the validation's tap PFs fall 6.3 -> 0.7 points RMSE, but the
+# 0:1 heap misses by 8.5 deg after against 0.5 before (the coarse heap is bistable on the smooth
+# plate and does not follow), so the validation does not halve as the mission asks. Until issue #13 this ran as an expected failure on that
 # halving; it now asserts what holds — the strength recovered and both errors falling — and the
 # README states the halving as not met.
 @pytest.mark.parametrize("hidden", list(TWINS))
