@@ -23,16 +23,23 @@ WIDTH = 8.0
 
 
 def bed(dem_runs, dem_case, mixture):
-    s = frictionless(dem_case.dem, WIDTH, WIDTH)
-    changed = {k: getattr(s, k) for k in ("container", "container_diameters", "bed_height_diameters",
-                                           "max_settle_time_s")}
-    r, st = dem_runs("fill", mixture, effects=NO_ROLLING,
-                     contact=s.contact, **changed)
-    assert st.ok, (st.failure, st.message)
+    (r, st), = beds(dem_runs, dem_case, mixture)
     return st.result, rcp_fraction(*class_sizes(r.setup.classes, 1.0))
 
 
+def beds(dem_runs, dem_case, *mixtures):
+    """The frictionless beds of ``mixtures``, run side by side (dem_runs.many); each must finish."""
+    s = frictionless(dem_case.dem, WIDTH, WIDTH)
+    changed = {k: getattr(s, k) for k in ("container", "container_diameters", "bed_height_diameters",
+                                           "max_settle_time_s")}
+    runs = dem_runs.many([("fill", m, dict(effects=NO_ROLLING, contact=s.contact, **changed)) for m in mixtures])
+    for _, st in runs:
+        assert st.ok, (st.failure, st.message)
+    return runs
+
+
 def test_frictionless_spheres_of_one_size_pack_near_rcp(dem_runs, dem_case):
+    beds(dem_runs, dem_case, "0:1", "1:1")  # the next test's bed beside this one's
     res, rcp = bed(dem_runs, dem_case, "0:1")
     assert rcp == pytest.approx(MONOSIZED_RCP, abs=1e-3)
     assert 0.62 < res["bulk_pf"] < 0.655

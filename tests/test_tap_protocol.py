@@ -92,11 +92,19 @@ def test_the_worst_case_counts_each_stage_at_its_own_cap(dem_case):
 # the default stroke (half the fine D50: 0.27 coarse D50) and plateau rule, at most 100 taps (the
 # one-size bed levels off after 80-90 at this stroke, the 1:1 after 60)
 TAPPED = dict(container="periodic", apparatus="case", taps=100)
+MIXED = {**TAPPED, "taps": 40}  # 40 taps: Hausner 1.08 there already
+
+
+@pytest.fixture(scope="module")
+def tapped(dem_runs):
+    """The one-size and the 1:1 bed tapped, the two long runs side by side on the two cores."""
+    (_, one_size), (_, mixed) = dem_runs.many([("tap", "0:1", TAPPED), ("tap", "1:1", MIXED)])
+    return {"0:1": one_size, "1:1": mixed}
 
 
 @pytest.mark.liggghts
-def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(dem_runs):
-    _, st = dem_runs("tap", "0:1", **TAPPED)
+def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(tapped):
+    st = tapped["0:1"]
     assert st.ok, st.message
     r = st.result
     curve = np.array(r["compaction_curve"])
@@ -117,8 +125,8 @@ def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(dem_runs):
 
 
 @pytest.mark.liggghts
-def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(dem_runs):
-    _, mix = dem_runs("tap", "1:1", **{**TAPPED, "taps": 40})  # 40 taps: Hausner 1.08 there already
+def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(tapped):
+    mix = tapped["1:1"]
     assert mix.ok, mix.message
     m = mix.result
     # compacted: the plateau 5 % or more above the poured bed (two seeds of benchmarks/tap_strength.py
