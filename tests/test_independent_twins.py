@@ -131,7 +131,8 @@ def test_two_hidden_effects_calibrated_together_trade_off_and_lower_both_errors(
     data.write_text("".join(line for line in full.read_text().splitlines(keepends=True)
                             if not line.startswith("1:1,repose_deg,")))
     res = runner.invoke(main, ["calibrate", str(twin_case), "--measurements", str(data),
-                               "--add", "cohesion,rolling_resistance", "--on", "bulk_pf,repose_deg", "--jobs", "2"])
+                               "--add", "cohesion,rolling_resistance", "--on", "bulk_pf,repose_deg", "--jobs", "2",
+                               "--max-evals", "6"])  # the default nine found their best by the sixth
     assert res.exit_code == 0, res.output
     effects = tomllib.loads((twin_case / "models" / "baseline_cohesion_rolling_resistance.toml").read_text())["effects"]
     assert set(effects) == {"cohesion", "rolling_resistance"}
