@@ -47,7 +47,8 @@ def twin_case(shared_twin_case):
     return d
 
 
-PURE_HEAPS = "1:0,0:1"  # heaps of the pure powders only, as the paper measured them (the 1:1 heap is the dearest run)
+# heaps of the pure powders only, as the paper measured them (the 1:1 heap is the dearest run)
+PURE_HEAPS = "1:0,0:1"
 
 
 def diagnosis(case, truth, heaps=PURE_HEAPS):
@@ -73,7 +74,7 @@ def test_an_effect_hidden_in_another_model_form_is_found_or_declared_inseparable
     d = diagnosis(twin_case, truth)
     # the model misses the truth beyond the noise: chi^2 this large on N points has p < 1 % (the
     # pour twin's dilute rain packs denser and offsets most of the rolling's loosening: chi2/N 3.0
-    # there, 8-12 for the others)
+    # there, 7-8 for the others)
     n = len(d["points"])
     assert chi2.sf(d["chi2_per_point"] * n, n) < 0.01, d["chi2_per_point"]
     top = d["ranking"][0]
