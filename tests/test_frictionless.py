@@ -22,31 +22,28 @@ pytestmark = pytest.mark.liggghts
 WIDTH = 8.0
 
 
-def bed(dem_runs, dem_case, mixture):
-    (r, st), = beds(dem_runs, dem_case, mixture)
-    return st.result, rcp_fraction(*class_sizes(r.setup.classes, 1.0))
-
-
-def beds(dem_runs, dem_case, *mixtures):
-    """The frictionless beds of ``mixtures``, run side by side (dem_runs.many); each must finish."""
+@pytest.fixture(scope="module")
+def beds(dem_runs, dem_case):
+    """The frictionless beds of one size (0:1) and of two (1:1), run side by side: mixture ->
+    (result, the RCP of its size classes). Each must finish."""
     s = frictionless(dem_case.dem, WIDTH, WIDTH)
     changed = {k: getattr(s, k) for k in ("container", "container_diameters", "bed_height_diameters",
                                            "max_settle_time_s")}
+    mixtures = ("0:1", "1:1")
     runs = dem_runs.many([("fill", m, dict(effects=NO_ROLLING, contact=s.contact, **changed)) for m in mixtures])
     for _, st in runs:
         assert st.ok, (st.failure, st.message)
-    return runs
+    return {m: (st.result, rcp_fraction(*class_sizes(r.setup.classes, 1.0))) for m, (r, st) in zip(mixtures, runs)}
 
 
-def test_frictionless_spheres_of_one_size_pack_near_rcp(dem_runs, dem_case):
-    beds(dem_runs, dem_case, "0:1", "1:1")  # the next test's bed beside this one's
-    res, rcp = bed(dem_runs, dem_case, "0:1")
+def test_frictionless_spheres_of_one_size_pack_near_rcp(beds):
+    res, rcp = beds["0:1"]
     assert rcp == pytest.approx(MONOSIZED_RCP, abs=1e-3)
     assert 0.62 < res["bulk_pf"] < 0.655
 
 
-def test_frictionless_bidisperse_spheres_pack_near_their_rcp(dem_runs, dem_case):
-    mono, _ = bed(dem_runs, dem_case, "0:1")
-    res, rcp = bed(dem_runs, dem_case, "1:1")
+def test_frictionless_bidisperse_spheres_pack_near_their_rcp(beds):
+    mono, _ = beds["0:1"]
+    res, rcp = beds["1:1"]
     assert abs(res["bulk_pf"] - rcp) < 0.015  # within 1.5 points of the same classes' RCP
     assert res["bulk_pf"] > mono["bulk_pf"]  # and denser than one size, as the RCP says
