@@ -47,6 +47,24 @@ def test_cohesive_powder_packs_looser(dem_runs):
     assert "cohesionEnergyDensity" in deck_sticky and "cohesionEnergyDensity" not in deck_plain
 
 
+def test_a_poured_bed_loosens_as_the_particles_friction_rises(dem_runs):
+    # frictional spheres jam looser the more they resist sliding: ~0.64 at zero friction toward
+    # ~0.55 at high friction, most of the fall below 0.5 (Silbert 2010; packing-notes); the walls
+    # keep the case's 0.5. Measured: 0.561 at 0.05, 0.515 at 0.5, 0.501 at 1.0; one bed's SD over
+    # seeds is 0.0074 (below), so 0.5 -> 1.0 is asserted only not to pack denser
+    runs = dem_runs.many([("fill", "0:1", dict(effects={"particle_friction": {"coefficient": c}}))
+                          for c in (0.05, 1.0)])
+    (_, smooth), (_, rough) = runs
+    _, base = dem_runs("fill", "0:1")  # the case's friction 0.5
+    for st in (smooth, rough, base):
+        assert st.ok, (st.failure, st.message)
+    assert smooth.result["bulk_pf"] > base.result["bulk_pf"] + 0.02
+    assert rough.result["bulk_pf"] < base.result["bulk_pf"] + 0.01
+    assert 0.5 < rough.result["bulk_pf"] and smooth.result["bulk_pf"] < 0.66  # between loose and close
+    deck = (dem_runs.base / smooth.run_id / "in.deck").read_text()
+    assert "coefficientFriction peratomtypepair" in deck
+
+
 def test_repose_angle_rises_with_rolling_friction(dem_runs):
     # the particles' rolling friction alone: the walls and the plate (part of the walls here) keep
     # the case's 0.1 (measured: 9.9 deg at 0.3, 16.7 deg at 0.6)

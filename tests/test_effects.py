@@ -197,6 +197,11 @@ def test_a_models_current_wall_friction_is_the_particles_unless_it_has_its_own(c
     assert wall.current_value(wall.apply(case.dem, {"coefficient": 0.8}), "coefficient") == 0.8
     assert EFFECTS["rolling_resistance"].current_value(case.dem, "coefficient") == 0.1  # the case's [dem.contact]
     assert EFFECTS["cohesion"].current_value(case.dem, "cohesion_energy_density") == 0.0  # off
+    # the particles' friction likewise starts from the base value, and moving it leaves the walls
+    particles = EFFECTS["particle_friction"]
+    assert particles.current_value(case.dem, "coefficient") == 0.5
+    moved = particles.apply(case.dem, {"coefficient": 0.2})
+    assert particles.current_value(moved, "coefficient") == 0.2 and wall.current_value(moved, "coefficient") == 0.5
 
 
 @pytest.mark.parametrize("name", list(EFFECTS))

@@ -8,6 +8,7 @@ from __future__ import annotations
 from .adhesion_eepa import ADHESION_EEPA
 from .base import Effect, Pair, Parameter
 from .cohesion import COHESION
+from .particle_friction import PARTICLE_FRICTION
 from .psd_tails import PSD_TAILS
 from .psd_width import PSD_WIDTH
 from .rolling_resistance import ROLLING_RESISTANCE
@@ -16,6 +17,6 @@ from .wall import WALL_ADHESION, WALL_FRICTION, WALL_ROLLING_RESISTANCE
 
 EFFECTS: dict[str, Effect] = {e.name: e for e in (COHESION, ADHESION_EEPA, ROLLING_RESISTANCE, WALL_FRICTION,
                                                  WALL_ROLLING_RESISTANCE, WALL_ADHESION, PSD_WIDTH, PSD_TAILS,
-                                                 SHAPE)}
+                                                 SHAPE, PARTICLE_FRICTION)}
 
 __all__ = ["EFFECTS", "Effect", "Pair", "Parameter"]
