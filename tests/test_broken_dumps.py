@@ -150,3 +150,66 @@ def test_a_periodic_centre_just_past_a_side_is_not_outside():
     with pytest.raises(Unphysical, match="1 particles outside"):
         check_inside(x + [1.3], y + [0.0], z + [0.5], r + [0.1], kind="periodic", half_width=1.0, floor=0.0,
                      top=2.0, where="t")
+
+
+@pytest.fixture(scope="module")
+def heap(dem_runs):
+    """A finished heap of the small case (0:1, particle rolling 0.3)."""
+    from pathlib import Path
+
+    _, st = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.3}})
+    assert st.ok, (st.failure, st.message)
+    return Path(st.folder)
+
+
+def _heap_outcome(tmp_path, heap, edit):
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import RunStatus, collect
+
+    folder = _copy(heap, tmp_path)
+    meta = json.loads((folder / "meta.json").read_text())
+    tip = meta["geometry"]["tip_z_m"]
+
+    def on_plate(d, c):
+        z = d[:, _col(c, "z")]
+        return edit(d, c, z <= tip)
+
+    _edit_frames(folder / "heap.dump", on_plate)
+    (folder / "result.json").unlink()
+    return collect(RunStatus("x", "finished"), folder, meta, read_results)
+
+
+def test_a_crater_is_unphysical_and_a_flat_layer_is_no_heap(tmp_path, heap):
+    """A pour makes a heap or spreads flat; it never makes a crater. The heap cut to a cone open
+    upward (its surface rising outward at the heap's own slope) fails the check; the same particles
+    spread as a uniform layer four diameters deep give an angle indistinguishable from zero or
+    no_heap, never `unphysical` (measured before: the test case's 1:0 heap of rolling 0.1 spread
+    flat, fitted -0.13 deg, and was failed as unphysical)."""
+    def crater(d, c, plate):
+        x, y, z = (d[:, _col(c, k)] for k in ("x", "y", "z"))
+        rho = np.hypot(x, y)
+        reach = rho[plate].max()
+        keep = ~plate | (z <= z[plate].max() * rho / reach)
+        return d[keep]
+
+    st = _heap_outcome(tmp_path / "crater", heap, crater)
+    assert (st.status, st.failure) == ("failed", "unphysical") and "angle of repose" in st.message, st.message
+
+    def layer(d, c, plate):
+        # spread flat with ripples: the sectors' flanks rise outward in two quadrants and fall in
+        # the other two (by 3 and 2.4 diameters over the layer's reach): the sectors' mean angle
+        # comes out below zero (-7.1 deg, measured: the check failed it before) and within twice
+        # its standard error
+        rng = np.random.default_rng(7)
+        r = d[plate, _col(c, "radius")]
+        n, dia = int(plate.sum()), 2 * r.max()
+        reach = 0.9 * np.hypot(d[plate, _col(c, "x")], d[plate, _col(c, "y")]).max()
+        rho, phi = reach * np.sqrt(rng.random(n)), 2 * np.pi * rng.random(n)
+        rising = (phi // (np.pi / 2)) % 2 == 0
+        top = 5 * dia + np.where(rising, 3.0, -2.4) * dia * rho / reach
+        d[plate, _col(c, "x")], d[plate, _col(c, "y")] = rho * np.cos(phi), rho * np.sin(phi)
+        d[plate, _col(c, "z")] = r + (top - 2 * r) * rng.random(n) ** 0.2  # most near the top
+        return d
+
+    st = _heap_outcome(tmp_path / "layer", heap, layer)
+    assert (st.status, st.failure) == ("failed", "no_heap"), (st.failure, st.message)

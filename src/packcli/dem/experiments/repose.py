@@ -169,11 +169,16 @@ def read_repose(folder: Path, meta: dict) -> dict:
     heap = z <= g["tip_z_m"]
     res = angle_of_repose(x[heap], y[heap], z[heap], r[heap], radius=g["plate_radius_m"], floor=0.0)
     d_max = 2.0 * float(r.max()) if len(r) else 0.0
-    if not math.isfinite(res["repose_deg"]) or res.get("heap_height", 0.0) < 2.0 * d_max:
+    # a flank that does not fall outward, within its sectors' scatter, is a layer spread flat over
+    # the plate (measured: spheres of rolling 0.1, a fitted -0.13 deg), no heap; one that rises
+    # outward beyond that scatter is no outcome of a pour and fails the check below
+    sem = res.get("repose_sem", float("nan"))
+    flat = math.isfinite(res["repose_deg"]) and -2.0 * (sem if math.isfinite(sem) else 0.0) <= res["repose_deg"] <= 0.0
+    if not math.isfinite(res["repose_deg"]) or flat or res.get("heap_height", 0.0) < 2.0 * d_max:
         # the outcome keeps what was on the plate, not an angle fitted to a pile that is no heap
         result.update({k: val for k, val in res.items() if k in ("heap_height", "sectors_fitted", "note")})
-        raise NoHeap("no heap on the plate: the powder ran off it (spheres without rolling resistance or "
-                     "cohesion cannot hold a heap)", result)
+        raise NoHeap("no heap on the plate: the powder ran off it or spread flat (spheres without rolling "
+                     "resistance or cohesion cannot hold a heap)", result)
     check_value("angle of repose", res["repose_deg"], *REPOSE_RANGE, where)
     result.update(res)
     return result
