@@ -111,8 +111,15 @@ def dem_runs(tmp_path_factory, liggghts, dem_case):
         needs eight seeds waits for four runs' time, not eight."""
         from concurrent.futures import ThreadPoolExecutor
 
+        def fetch(r):
+            return get(r[0], r[1], **r[2])
+
+        # a request listed twice runs once: the first of each in the pool, the rest from the cache
+        seen = set()
+        firsts = [r for r in requests if not (repr(r) in seen or seen.add(repr(r)))]
         with ThreadPoolExecutor(jobs) as pool:
-            return list(pool.map(lambda r: get(r[0], r[1], **r[2]), requests))
+            list(pool.map(fetch, firsts))
+        return [fetch(r) for r in requests]
 
     get.base = base
     get.many = many
