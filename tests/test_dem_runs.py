@@ -281,9 +281,13 @@ def test_one_beds_own_error_is_the_scatter_between_seeds(dem_runs):
 
     runs = [st for _, st in dem_runs.many([("tap", "0:1", dict(seed=s)) for s in range(1, 9)])]
     assert all(st.ok for st in runs)
-    for value, own in (("bulk_pf", "bulk_pf_sem"), ("tap_pf_last", "tap_pf_last_sem")):
+    from packcli.dem.experiments import experiment
+
+    own = [experiment("tap").within_run_se(st.result) for st in runs]
+    # the plateau (tap_pf) too: its error is the last bed's with the compaction fit's added
+    for value in ("bulk_pf", "tap_pf_last", "tap_pf"):
         spread = np.std([st.result[value] for st in runs], ddof=1)
-        within = np.sqrt(np.mean([st.result[own] ** 2 for st in runs]))
+        within = np.sqrt(np.mean([o[value] ** 2 for o in own]))
         assert 0.5 < within / spread < 2.0, (value, spread, within)
 
 

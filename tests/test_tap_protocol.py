@@ -120,6 +120,13 @@ def test_one_size_bed_compacts_to_a_plateau_and_cannot_segregate(tapped):
     assert r["tap_pf_basis"] == "plateau of the compaction law" and r["tap_pf"] == fit["asymptote"]
     assert r["tap_pf"] >= r["tap_pf_last"] - 2 * max(fit["rms"], 1e-3)
     assert r["hausner_ratio"] == pytest.approx(r["tap_pf"] / r["bulk_pf"])
+    # the plateau's error, as a prediction carries it, is at least the last bed's own sampling
+    # error: the fit's SE alone is of the curve, not of the bed (measured on the paper case's
+    # 0:8 bed: fit SEs 0.001, SD over seeds 0.017; docs/results/paper-l-bed-seeds.csv)
+    from packcli.dem.experiments import experiment
+
+    own = experiment("tap").within_run_se(r)["tap_pf"]
+    assert own >= r["tap_pf_last_sem"] > 0 and own >= r["tap_pf_se"]
     # one size: nothing to segregate
     assert r["segregation"] == 0.0 and r["bulk_segregation"] == 0.0 and set(r["segregation_curve"]) == {0.0}
 

@@ -177,8 +177,9 @@ def packing(frame, box: Container, where, meta):
 
 
 def bed_within_run_se(result: dict) -> dict:
-    """A poured bed's own errors: each PF estimator's SE over horizontal slabs of its window
-    (analysis/packing.py), the spread of the packing from place to place within the bed."""
+    """A poured bed's own errors (analysis/packing.py): the bulk PF's SE over the bed's four
+    quadrant columns, the core PF's over slabs of its window — the spread of the packing from
+    place to place within the bed."""
     return {"bulk_pf": result.get("bulk_pf_sem"), "bulk_core_pf": result.get("bulk_core_pf_sem")}
 
 

@@ -140,9 +140,15 @@ class Tap(Fill):
 
     def within_run_se(self, result):
         out = bed_within_run_se(result)
-        # the plateau's SE where the compaction law fixed one, else the tapped bed's spread over its slabs
-        se = result.get("tap_pf_se")
-        out["tap_pf"] = se if se is not None and math.isfinite(se) else result.get("tap_pf_last_sem")
+        # the plateau is the last tapped bed carried on by the fitted compaction law: it keeps that
+        # bed's sampling error (its spread over quadrant columns) and adds the fit's, in quadrature. The fit's
+        # alone is no error of the bed: measured on the paper case's 0:8 bed (4 seeds), fit SEs of
+        # 0.001 against an SD over seeds of 0.017; its columns' SE, 0.007-0.010, is within 2x of that
+        fit, last = result.get("tap_pf_se"), result.get("tap_pf_last_sem")
+        if fit is not None and math.isfinite(fit):
+            out["tap_pf"] = math.hypot(fit, last) if last is not None and math.isfinite(last) else fit
+        else:
+            out["tap_pf"] = last
         out["tap_pf_last"] = result.get("tap_pf_last_sem")
         out["tap_core_pf"] = result.get("tap_core_pf_sem")
         t, b, st, sb = result.get("tap_pf"), result.get("bulk_pf"), out["tap_pf"], out["bulk_pf"]
