@@ -141,9 +141,10 @@ class Tap(Fill):
     def within_run_se(self, result):
         out = bed_within_run_se(result)
         # the plateau is the last tapped bed carried on by the fitted compaction law: it keeps that
-        # bed's sampling error (its spread over quadrant columns) and adds the fit's, in quadrature. The fit's
-        # alone is no error of the bed: measured on the paper case's 0:8 bed (4 seeds), fit SEs of
-        # 0.001 against an SD over seeds of 0.017; its columns' SE, 0.007-0.010, is within 2x of that
+        # bed's sampling error (its spread over quadrant columns) and adds the fit's, in
+        # quadrature. The fit's alone is no error of the bed: measured on the paper case's 0:8 bed
+        # (4 seeds), fit SEs of 0.001 against an SD over seeds of 0.017; its columns' SE,
+        # 0.007-0.010, is within 2x of that (docs/results/paper-l-bed-seeds.csv)
         fit, last = result.get("tap_pf_se"), result.get("tap_pf_last_sem")
         if fit is not None and math.isfinite(fit):
             out["tap_pf"] = math.hypot(fit, last) if last is not None and math.isfinite(last) else fit
