@@ -294,6 +294,19 @@ def test_the_joint_fit_finds_two_hidden_effects_and_their_strengths():
     assert all(0 <= a <= 10 for c in combos for a in c["scales"])
 
 
+def test_the_joint_fit_weighs_only_as_many_effects_as_its_points_allow():
+    # AICc's small-sample term needs n - k - 1 > 0: two points (the paper case's pure powders'
+    # tap PFs) fit no effect together with another, three fit one at a time, four a pair
+    R = np.array([1.0, 0.5, -0.3, 0.2])
+    rs = [_response("a", R), _response("b", -R[::-1]), _response("c", R ** 2)]
+    for n, most in ((2, 0), (3, 1), (4, 2)):
+        combos = diag_mod.joint_fits(3.0 * R[:n], np.ones(n), [_response(r.effect, r.at_points[:n]) for r in rs],
+                                     np.ones(n, bool))
+        assert max(len(c["effects"]) for c in combos) == most == diag_mod.most_combined(n)
+        assert all(math.isfinite(c["aicc"]) for c in combos)
+    assert diag_mod.most_combined(20) == diag_mod.MAX_COMBINED
+
+
 def test_the_joint_fit_keeps_each_effect_inside_its_range():
     R = np.array([1.0, 1.0, 1.0, 1.0])
     combos = diag_mod.joint_fits(5.0 * R, np.ones(4), [_response("a", R, hi=2.0)], np.ones(4, bool))

@@ -286,6 +286,12 @@ def rank(residual, sigma, labels, responses: list) -> tuple[list, float, np.ndar
 MAX_COMBINED = 3  # effects fitted together at most (the points of a diagnosis are few)
 
 
+def most_combined(n_points: int) -> int:
+    """The most effects AICc can weigh together on n points: its small-sample term needs
+    n - k - 1 > 0 (so a pair needs 4 points), and at most MAX_COMBINED."""
+    return min(MAX_COMBINED, max(n_points - 2, 0))
+
+
 def joint_fits(residual, sigma, responses: list, common) -> list:
     """Several effects at once: the weighted residual fitted with every non-negative combination
     of up to MAX_COMBINED candidates' responses, each capped at its physical range (bounded linear
@@ -303,7 +309,7 @@ def joint_fits(residual, sigma, responses: list, common) -> list:
     n, tot = len(rw), float(rw @ rw)
     usable = [r for r in responses if np.any(r.at_points[common] != 0) and scale_cap(r) > 0]
     out = []
-    for k in range(0, min(MAX_COMBINED, len(usable), max(n - 2, 0)) + 1):
+    for k in range(0, min(len(usable), most_combined(n)) + 1):
         for combo in combinations(usable, k):
             if k:
                 A = np.column_stack([r.at_points[common] * w for r in combo])
@@ -425,6 +431,9 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
                   points.groupby("observable").sigma.median().to_dict(), own_outcomes)
     verdict, sentence, more = _verdict(ranking, by_effect, chi2, given, base.name)
     combos = joint_fits(points.residual.to_numpy(), points.sigma.to_numpy(), responses, common)
+    if len(names) > 1 and most_combined(int(common.sum())) < 2:
+        notes.append(f"several at once: {int(common.sum())} point(s) weigh no two effects together by AICc (a pair "
+                     "needs 4 points or more: measure more mixtures or observables)")
     best = combos[0] if combos else None
     if best and len(best["effects"]) > 1 and verdict not in ("within_noise",):
         sentence += (f". Together, by AICc: {combination_text(best)} explain {100 * best['explained']:.0f} % "
