@@ -11,14 +11,20 @@ own. No fragment: a per-pair property of the contact line."""
 from .base import Effect, Parameter
 
 
-class ParticleFriction(Effect):
+class FromBaseFriction(Effect):
+    """A friction coefficient that replaces the base value on its side (this effect's particles,
+    wall_friction's walls): off is the base value, and a coefficient of 0 is frictionless, not no
+    effect."""
+
     def is_on(self, values):
-        return True  # a coefficient of 0 is frictionless particles, not no effect
+        return True
 
     def current_value(self, settings, parameter):
         values = settings.effect_values().get(self.name)
-        return float(values[parameter]) if values else settings.contact.friction  # the base value
+        return float(values[parameter]) if values else settings.contact.friction
 
+
+class ParticleFriction(FromBaseFriction):
     def pair_values(self, values):
         return {"coefficientFriction": (values["coefficient"], None)}
 

@@ -9,16 +9,12 @@ switched on by the particles' effect meets 0 there). A funnel plate of its own
 ([dem.repose] plate_*) keeps its values under all three."""
 
 from .base import Effect, Parameter
+from .particle_friction import FromBaseFriction
 from .rolling_resistance import RollingResistance
 
 
-class WallFriction(Effect):
-    def is_on(self, values):
-        return True  # a coefficient of 0 is a frictionless wall, not no wall friction
-
-    def current_value(self, settings, parameter):
-        values = settings.effect_values().get(self.name)
-        return float(values[parameter]) if values else settings.contact.friction  # walls as the particles
+class WallFriction(FromBaseFriction):
+    """Without a value of its own a wall has the base friction, as the particles do."""
 
     def pair_values(self, values):
         return {"coefficientFriction": (None, values["coefficient"])}
