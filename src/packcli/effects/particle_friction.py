@@ -4,7 +4,8 @@ from random close packing: the jamming fraction of spheres falls from about 0.64
 to about 0.55 at high friction (Silbert, Soft Matter 6, 2918 (2010); Song, Wang & Makse, Nature
 453, 629 (2008)), and the angle of repose rises with it (Zhou et al., PRE 64, 021301 (2001)). The
 README's loop on the paper case asked for it: every tapped S bed sits 2-3.5 points under its size
-classes' random close packing, frictionless beds within 1. Particle-particle contacts only: the
+classes' random close packing, frictionless beds within 1 (measured since: 0.2 raises the paper's S
+bed by 1.0 point of the 10 Table 2 asks, README step 2b). Particle-particle contacts only: the
 walls keep the base value (``wall_friction`` is theirs) and a funnel plate of its own keeps its
 own. No fragment: a per-pair property of the contact line."""
 
