@@ -70,7 +70,7 @@ def test_deck_without_end_marker_is_not_finished(tmp_path, monkeypatch, rendered
     assert st.status == "failed" and "did not reach its end" in st.message
 
 
-def test_timeout_and_missing_binary_are_retried_next_time(tmp_path, monkeypatch, rendered):
+def test_a_missing_binary_is_retried_next_time(tmp_path, monkeypatch, rendered):
     monkeypatch.setenv("PACKCLI_LIGGGHTS", str(tmp_path / "nonexistent"))
     first = execute(rendered, tmp_path / "runs")
     assert first.failure == "binary_missing"
@@ -94,3 +94,14 @@ def test_cli_run_reports_missing_binary(tmp_path, monkeypatch, runner):
     assert "binary_missing" in res.output
     st = json.loads((out / "status.json").read_text())
     assert st["failure"] == "binary_missing" and st["result"] == {}
+
+
+def test_a_timeout_recorded_without_its_limit_is_run_again():
+    """A status written before the limit was recorded (timeout_s None) cannot say whether the new
+    limit is longer: it runs again, as every timeout did then (tests/test_timeouts.py: real runs)."""
+    from packcli.dem.runner import RunStatus, reused_status
+
+    old = RunStatus("r", "failed", failure="timeout")
+    assert not reused_status(old, 1.0)
+    assert reused_status(RunStatus("r", "failed", failure="timeout", timeout_s=3600.0), 3600.0)
+    assert not reused_status(RunStatus("r", "failed", failure="timeout", timeout_s=3600.0), 7200.0)

@@ -29,7 +29,7 @@ def case(tmp_path):
 def test_calibration_value_without_a_number_cannot_win(case, monkeypatch):
     # the 0:1 angle rises with the cohesion towards the measured 27 deg, but from 2e5 J/m3 on the
     # funnel arches (no number): fewer chi^2 terms must not make that value the answer
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         pred = {}
         for exp, mixtures in plan.items():
@@ -53,7 +53,7 @@ def test_diagnose_weakens_a_probe_that_arches_the_funnel(case, stand_in_runs):
     # measured there and the response taken per unit of cohesion, instead of being dropped
     calls = []
 
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         calls.append((name, {e: list(m) for e, m in plan.items()}))
         k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         pred = {}
@@ -236,7 +236,7 @@ def test_a_measured_no_flow_counts_for_the_effect_that_arches_the_funnel(tmp_pat
     drop = {"1:0": 0.030, "1:1": 0.032, "0:1": 0.025}
     calls = []
 
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         calls.append(name)
         k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         mu = settings.effects.get("rolling_resistance", {}).get("coefficient", 0.1)
@@ -263,7 +263,7 @@ def test_a_model_that_fits_the_numbers_but_not_a_measured_outcome_is_not_within_
                                "0:1,bulk_pf,0.600,0.002\n0:1,repose_deg,no_flow,\n")
     case = load_case(d, [d / "obs.csv"])
 
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         return {(m, "bulk_pf"): (0.600, 0.002) for m in plan.get("tap", [])}, _OutcomeRuns(arched=False)
 
     monkeypatch.setattr(diag_mod, "predict", fake_sweep)
@@ -352,7 +352,7 @@ def _strengths(settings):
 def _sweep_of(predict_at):
     """A stand-in sweep: bulk PF and heap angle of each mixture from predict_at(mixture,
     cohesion, rolling)."""
-    def sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         k, mu = _strengths(settings)
         pred = {}
         for exp, mixtures in plan.items():
@@ -461,7 +461,7 @@ def test_diagnose_checks_a_response_at_a_second_strength(case, stand_in_runs, sh
     def tap_pf(m, k):
         return 0.60 + 0.01 * ["1:0", "1:1", "0:1"].index(m) - 0.04 * bend(k / 5e4)
 
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         calls.append(name)
         k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         return {(m, "tap_pf"): (tap_pf(m, k), 0.001) for exp, ms in plan.items() for m in ms if exp == "tap"}, _Res()
@@ -489,7 +489,7 @@ def test_a_fit_at_its_probe_strength_needs_no_second_one(case, stand_in_runs):
     monkeypatch = stand_in_runs
     calls = []
 
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         calls.append(name)
         k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         return {(m, "tap_pf"): (0.60 - 0.04 * k / 5e4, 0.001) for exp, ms in plan.items() for m in ms
@@ -511,7 +511,7 @@ def test_an_unresolved_response_gets_replicates_until_resolved_or_the_cap(case, 
     monkeypatch = stand_in_runs
     calls = []
 
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates):
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         calls.append((name, replicates))
         k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         return {(m, "tap_pf"): (0.60 - 0.03 * k / 5e4, run_error / math.sqrt(replicates)) for exp, ms in plan.items()

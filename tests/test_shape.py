@@ -112,7 +112,7 @@ def test_shape_is_a_diagnose_candidate(dem_case, tmp_path):
     class Runs:
         runs, failed = [], []
 
-    def stand_in(c, settings, name, plan, *, resolution, jobs, replicates):
+    def stand_in(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         a = settings.effects.get("shape", {}).get("aspect_ratio", 1.0)
         pred = {}
         for exp, mixtures in plan.items():

@@ -13,6 +13,7 @@ import sys
 import click
 
 from . import __version__
+from .dem.runner import RUN_TIMEOUT_S
 from .errors import InputError, PackcliError, one_line
 
 
@@ -102,8 +103,8 @@ class CommaList(click.ParamType):
 
 
 def timeout_option(f):
-    return click.option("--timeout", "timeout_s", type=Seconds(), default=3600.0, show_default=True,
-                        help="Wall-clock limit per run, s.")(f)
+    return click.option("--timeout", "timeout_s", type=Seconds(), default=RUN_TIMEOUT_S, show_default=True,
+                        help="Wall-clock limit per run, s (a run killed by it is run again only under a longer one).")(f)
 
 
 def interruptible(f):
@@ -334,15 +335,17 @@ RESOLUTION = click.Choice(["quick", "default", "fine"])
               "measured the pure powders' heaps only).")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
+@timeout_option
 @interruptible
 @handle_errors
-def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixtures, resolution, jobs):
+def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixtures, resolution, jobs, timeout_s):
     """Write measurements made by a 'truth' DEM model plus noise, in the measurement schema: data
     with a hidden effect."""
     from .workflows import run_synth
 
     _, rows = run_synth(case, truth, out_path, noise_items=noise, seed=seed, observables=observables,
-                        mixtures=mixtures, repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs)
+                        mixtures=mixtures, repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs,
+                        timeout_s=timeout_s)
     click.echo(f"wrote {out_path}: {len(rows)} observations from truth model {truth}")
 
 
@@ -359,11 +362,12 @@ def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixt
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
 @click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False), help="Output folder.")
+@timeout_option
 @json_option
 @interruptible
 @handle_errors
 def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_replicates, jobs, measurement_files, out_dir,
-                 as_json):
+                 timeout_s, as_json):
     """Which physical effect is the model missing? Runs each candidate effect at its probe strength
     (cached), fits the residual as a multiple of each response, ranks them; bar chart and JSON."""
     from .loop.diagnose import format_diagnosis, to_document
@@ -371,7 +375,7 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_repli
 
     _, d, out = run_diagnose(case, model_name, resolution=resolution, candidates=candidates, jobs=jobs,
                              replicates=replicates, measurement_files=list(measurement_files) or None,
-                             out_dir=out_dir, max_replicates=max_replicates)
+                             out_dir=out_dir, max_replicates=max_replicates, timeout_s=timeout_s)
     if as_json:
         _dump(to_document(d))
         return
@@ -394,9 +398,11 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_repli
               help="LO,HI: search the parameter between these (default: probe/30 to 10 x probe, in range).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
+@timeout_option
 @interruptible
 @handle_errors
-def calibrate_cmd(case, model_name, effects, on, resolution, replicates, max_evals, bounds, jobs, measurement_files):
+def calibrate_cmd(case, model_name, effects, on, resolution, replicates, max_evals, bounds, jobs, measurement_files,
+                  timeout_s):
     """Fit added effects on chosen observables over real DEM runs (several together: with their
     uncertainties and correlation), write the new model file, and report calibration and
     validation errors apart."""
@@ -405,7 +411,7 @@ def calibrate_cmd(case, model_name, effects, on, resolution, replicates, max_eva
 
     _, c = run_calibrate(case, model_name, effects, on,
                          resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
-                         bounds=bounds, measurement_files=list(measurement_files) or None)
+                         bounds=bounds, measurement_files=list(measurement_files) or None, timeout_s=timeout_s)
     click.echo(format_calibration(c), nl=False)
 
 
@@ -556,7 +562,7 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
         raise PackcliClickError(InputError("--scheduler goes with --executor dask", field="--scheduler"))
     if dry_run:
         _, plan = run_dry_sweep(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
-                                mpi=mpi, force=force, model=model_name)
+                                mpi=mpi, force=force, model=model_name, timeout_s=timeout_s)
         _print_dry_run(plan, as_json)
         return
     prog = Progress(quiet)

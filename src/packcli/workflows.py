@@ -7,6 +7,7 @@ from pathlib import Path
 
 from .case.loader import load_case
 from .compare import compare
+from .dem.runner import RUN_TIMEOUT_S
 from .errors import InputError
 from .magnetic import claim_check, magnetic_table
 from .models.desmond import mixture_moments_from_psd
@@ -189,7 +190,7 @@ def run_folder_meta(folder) -> dict:
     return read_meta(folder)
 
 
-def run_rendered(folder, *, timeout_s=3600.0, mpi=None, force=False, on_progress=None, allow_edited=False):
+def run_rendered(folder, *, timeout_s=RUN_TIMEOUT_S, mpi=None, force=False, on_progress=None, allow_edited=False):
     """Run a rendered folder in place; record status.json (and result.json when it finished).
 
     The deck and meshes must be the ones rendered (their digest), unless ``allow_edited``, and
@@ -248,7 +249,7 @@ def _case_and_model(case_path, model: str):
 
 
 def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
-              force=False, timeout_s=3600.0, on_event=None, executor="local", scheduler=None, model="baseline"):
+              force=False, timeout_s=RUN_TIMEOUT_S, on_event=None, executor="local", scheduler=None, model="baseline"):
     from .dem import sweep
 
     case, m = _case_and_model(case_path, model)
@@ -258,17 +259,17 @@ def run_sweep(case_path, experiments, mixtures=None, *, resolution="default", re
 
 
 def run_dry_sweep(case_path, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
-                  force=False, model="baseline"):
+                  force=False, model="baseline", timeout_s=RUN_TIMEOUT_S):
     from .dem import sweep
 
     case, m = _case_and_model(case_path, model)
     return case, sweep.dry_run(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
-                               mpi=mpi, settings=m.settings, model=m.name, force=force)
+                               mpi=mpi, settings=m.settings, model=m.name, force=force, timeout_s=timeout_s)
 
 
 # ---------------------------------------------------------------- the validation loop
 def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
-                 measurement_files=None, out_dir=None, max_replicates=None):
+                 measurement_files=None, out_dir=None, max_replicates=None, timeout_s=RUN_TIMEOUT_S):
     from .fileio import dumps, write_all
     from .loop.diagnose import diagnose, diagnosis_figure, to_document
     from .plots import png_bytes
@@ -277,19 +278,19 @@ def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=
     out = Path(out_dir) if out_dir else case.results_dir() / f"diagnose-{model}-{resolution}"
     case.refuse_overwriting_inputs([out / "diagnosis.json", out / "diagnosis.png"])
     d = diagnose(case, model, resolution=resolution, candidates=candidates, jobs=jobs, replicates=replicates,
-                 **({"max_replicates": max_replicates} if max_replicates else {}))
+                 timeout_s=timeout_s, **({"max_replicates": max_replicates} if max_replicates else {}))
     write_all({out / "diagnosis.json": dumps(to_document(d)).encode(), out / "diagnosis.png": png_bytes(diagnosis_figure(d))})
     return case, d, out
 
 
 def run_calibrate(case_path, model, effects, on, *, resolution="quick", jobs=1, max_evals=None, replicates=None,
-                  bounds=None, measurement_files=None):
+                  bounds=None, measurement_files=None, timeout_s=RUN_TIMEOUT_S):
     from . import ledger as _ledger
     from .loop.calibrate import calibrate
 
     case = load_case(case_path, measurement_files)
     c = calibrate(case, model, effects, on, resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
-                  bounds=bounds)
+                  bounds=bounds, timeout_s=timeout_s)
     # the ledger keeps calibration and validation errors apart
     from .compare import compare
     from .models.dem import DemResults

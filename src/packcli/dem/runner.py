@@ -34,8 +34,9 @@ from .deck_check import check_deck
 from .profile import Profile
 from .run_folder import INPUT_CAP, PID_FILE, RESULT_FILE, STATUS_FILE
 
-# statuses that depend on the machine, not on the run: tried again next time
-RETRY = {"binary_missing", "timeout"}
+# a run's wall-clock limit unless the user sets one (--timeout)
+RUN_TIMEOUT_S = 3600.0
+
 _CHUNK = re.compile(r"^PACKCLI chunk (\S+) (\d+) (\S+) (\d+)", re.M)
 _MARK = re.compile(r"^PACKCLI (settled|not_settled) (\S+) (\d+) (\S+)", re.M)
 # LIGGGHTS' summary of every `run` command: its CPU loop time, steps and atoms
@@ -62,6 +63,7 @@ class RunStatus:
     log_tail: list = field(default_factory=list)
     result: dict = field(default_factory=dict)
     folder: str = ""
+    timeout_s: float | None = None  # the wall-clock limit it ran under (None: recorded before it was kept)
 
     @property
     def ok(self) -> bool:
@@ -85,6 +87,33 @@ def load_status(folder: Path) -> RunStatus | None:
     if st.status not in ("finished", "not_settled", "failed") or not isinstance(st.result, dict):
         return None
     return st
+
+
+def reused_status(old: RunStatus | None, timeout_s: float) -> bool:
+    """Whether a run's recorded status stands instead of running its deck again under a limit of
+    ``timeout_s``: every outcome of the run itself does; a missing binary never does; a timeout
+    only while the new limit is no longer than the one that killed it (the same limit would kill
+    it again, after the same hour: raise --timeout to try it again)."""
+    if old is None or old.failure == "binary_missing":
+        return False
+    if old.failure == "timeout":
+        return old.timeout_s is not None and timeout_s <= old.timeout_s
+    return True
+
+
+def what_runs_ended_in(statuses) -> str:
+    """Why runs gave no number, in a few words: each failure class with its count and the first
+    such run's message ("2 x timeout (killed after 0.5 s ...)")."""
+    first: dict = {}
+    count: dict = {}
+    for st in statuses:
+        if st.ok:
+            continue
+        key = st.failure or st.status
+        count[key] = count.get(key, 0) + 1
+        first.setdefault(key, st.message)
+    return "; ".join(f"{n} x {key}" + (f" ({first[key]})" if first[key] else "") for key, n in
+                     sorted(count.items(), key=lambda kv: -kv[1])) or "no run"
 
 
 def _tail(text: str, n: int = 25) -> list[str]:
@@ -165,7 +194,7 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
     folder = Path(folder)
     if not (isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0):
         raise InputError(f"must be a positive number of seconds (got {timeout_s!r})", field="--timeout")
-    st = RunStatus(run_id, "failed", folder=str(folder))
+    st = RunStatus(run_id, "failed", folder=str(folder), timeout_s=float(timeout_s))
     t0 = time.monotonic()
     deck = folder / "in.deck"
     try:
@@ -214,7 +243,8 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
     st.returncode = rc
     st.status, st.failure, st.message = classify(stdout, rc, explode_limit)
     if st.failure == "timeout":
-        st.message = f"killed after {timeout_s:g} s of wall-clock time (the whole process group)"
+        st.message = (f"killed after {timeout_s:g} s of wall-clock time (the whole process group); "
+                      "a longer --timeout runs it again")
     st.stages_settled = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "settled"]
     st.stages_not_settled = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "not_settled"]
     st.steps, st.particle_steps, st.loop_time_s = work_done(stdout)
@@ -321,14 +351,14 @@ def adopt_finished(rendered, runs_dir: Path, sources) -> bool:
     return False
 
 
-def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: float = 3600.0,
+def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: float = RUN_TIMEOUT_S,
             force: bool = False, read_results=None, on_progress=None, explode_limit: float | None = None,
             cancel=None) -> RunStatus:
     """Run ``rendered`` (a RenderedRun) under ``base`` and return its status (cached if done)."""
     base = Path(base)
     final = base / rendered.run_id
     old = load_status(final)
-    if old is not None and not force and old.failure not in RETRY:
+    if not force and reused_status(old, timeout_s):
         old.cached = True
         old.folder = str(final)
         return old

@@ -33,7 +33,7 @@ from .cost import ProbeFailed, forecast, makespan, probe, work_history
 from .experiments import EXPERIMENTS, experiment, read_results
 from .profile import Profile
 from .render import render
-from .runner import RETRY, adopt_finished, execute, load_status
+from .runner import RUN_TIMEOUT_S, adopt_finished, execute, load_status, reused_status
 from .setup import build_setup
 
 
@@ -129,10 +129,10 @@ def convergence_summary(rendered) -> str | None:
             "each run's meta.json)")
 
 
-def is_done(runs_dir: Path, run_id: str) -> bool:
-    """A run a sweep would take from its folder instead of running it."""
-    old = load_status(Path(runs_dir) / run_id)
-    return old is not None and old.failure not in RETRY
+def is_done(runs_dir: Path, run_id: str, timeout_s: float) -> bool:
+    """A run a sweep with this wall-clock limit would take from its folder instead of running it
+    (runner.reused_status)."""
+    return reused_status(load_status(Path(runs_dir) / run_id), timeout_s)
 
 
 def price(case, rendered, profile: Profile):
@@ -147,7 +147,7 @@ def price(case, rendered, profile: Profile):
 
 
 def dry_run(case, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1, settings=None,
-            model="baseline", force=False, seed_offset=0) -> DryRun:
+            model="baseline", force=False, seed_offset=0, timeout_s=RUN_TIMEOUT_S) -> DryRun:
     """Plan a sweep and price it: every run's particles, steps and forecast wall time."""
     profile = Profile.from_env(mpi)
     try:
@@ -158,13 +158,13 @@ def dry_run(case, experiments, mixtures=None, *, resolution="default", replicate
                     settings=settings, model=model, version=version, seed_offset=seed_offset)
     folder = sweep_dir(case, model, resolution)
     prices, p, why = price(case, rendered, profile)
-    done = set() if force else {r.run_id for r in rendered if is_done(folder / "runs", r.run_id)}
+    done = set() if force else {r.run_id for r in rendered if is_done(folder / "runs", r.run_id, timeout_s)}
     return DryRun(folder, [prices[r.run_id] for r in rendered], convergence_summary(rendered), done, p, why,
                   int(jobs))
 
 
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
-              force=False, timeout_s=3600.0, settings=None, model="baseline", on_event=None,
+              force=False, timeout_s=RUN_TIMEOUT_S, settings=None, model="baseline", on_event=None,
               executor: str = "local", scheduler: str | None = None, seed_offset: int = 0) -> SweepResult:
     profile = Profile.from_env(mpi)
     try:
@@ -283,9 +283,9 @@ def _run_locked(case, rendered, folder, runs_dir, profile, version, experiments,
     if not force:  # the same deck finished under another model of this resolution is that run
         others = other_models_runs(case, resolution, runs_dir)
         for r in rendered:
-            if not is_done(runs_dir, r.run_id):
+            if not is_done(runs_dir, r.run_id, timeout_s):
                 adopt_finished(r, runs_dir, others)
-    todo = [r for r in rendered if force or not is_done(runs_dir, r.run_id)]
+    todo = [r for r in rendered if force or not is_done(runs_dir, r.run_id, timeout_s)]
     forecast_wall = (makespan([prices[r.run_id].wall_s for r in todo], jobs)
                      if all(prices.get(r.run_id) and prices[r.run_id].wall_s is not None for r in todo) else None)
     statuses = {}
@@ -346,7 +346,7 @@ class QueueResult:
         return self.busy_s / (self.jobs * self.wall_time_s) if self.ran and self.wall_time_s > 0 else None
 
 
-def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, timeout_s=3600.0,
+def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, timeout_s=RUN_TIMEOUT_S,
               on_event=None) -> QueueResult:
     """Sweeps of several models as one queue (issue #14: a diagnosis ran each candidate's sweep
     after the last, each waiting for its slowest run while a core stood idle). ``requests``:
@@ -378,9 +378,9 @@ def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, 
             runs_dir = folder / "runs"
             others = other_models_runs(case, resolution, runs_dir)
             for r in rendered:
-                if not is_done(runs_dir, r.run_id):
+                if not is_done(runs_dir, r.run_id, timeout_s):
                     adopt_finished(r, runs_dir, others)
-                if r.run_id not in first and not is_done(runs_dir, r.run_id):
+                if r.run_id not in first and not is_done(runs_dir, r.run_id, timeout_s):
                     first[r.run_id] = runs_dir
                     items.append((r, runs_dir))
         prices, _, _ = price(case, [r for r, _ in items], profile)
@@ -394,10 +394,11 @@ def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, 
             runs_dir = folder / "runs"
             statuses = {}
             for r in rendered:
-                if not is_done(runs_dir, r.run_id) and first.get(r.run_id) not in (None, runs_dir):
+                if not is_done(runs_dir, r.run_id, timeout_s) and first.get(r.run_id) not in (None, runs_dir):
                     adopt_finished(r, runs_dir, [first[r.run_id]])  # a deck another request ran
-                if is_done(runs_dir, r.run_id):
-                    statuses[r.run_id] = execute(r, runs_dir, profile=profile, read_results=read_results)  # cached
+                if is_done(runs_dir, r.run_id, timeout_s):
+                    statuses[r.run_id] = execute(r, runs_dir, profile=profile, timeout_s=timeout_s,
+                                                 read_results=read_results)  # cached
                 else:  # ran and failed in a way a sweep retries: its status, not a second run now
                     statuses[r.run_id] = outcome[r.run_id]
             results.append(_write_tables(case, rendered, statuses, folder, version, experiments, resolution, model,

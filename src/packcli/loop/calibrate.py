@@ -32,6 +32,7 @@ from scipy.optimize import least_squares, minimize_scalar
 
 from ..dem.experiments import MEASURED_BY
 from ..dem.models import load_model, write_model
+from ..dem.runner import RUN_TIMEOUT_S
 from ..errors import CalculationFailed, InputError
 from ..observables import display
 from .predict import plan_of, predict
@@ -141,7 +142,7 @@ JACOBIAN_STEP = 0.15  # decades: the joint fit's finite-difference step (x1.41; 
 
 
 def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1, bounds=None, max_evals=None,
-              replicates=None):
+              replicates=None, timeout_s=RUN_TIMEOUT_S):
     """Fit the parameters of ``effect_names`` (one or several effects, one parameter each) on the
     measured ``on`` observables; max_evals: DEM sweeps for the fit (default 8 for one effect,
     4 per effect and one more for several)."""
@@ -163,7 +164,8 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
         return s
 
     def run(settings, name, plan):
-        return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=replicates)
+        return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=replicates,
+                       timeout_s=timeout_s)
 
     def evaluate(xs):
         """The calibration points' predictions at parameter values xs (one per effect), recorded."""

@@ -45,7 +45,8 @@ import pandas as pd
 
 from ..constants import GRAVITY
 from ..dem.experiments import MEASURED_BY
-from ..errors import InputError
+from ..dem.runner import RUN_TIMEOUT_S, what_runs_ended_in
+from ..errors import CalculationFailed, InputError
 from .predict import plan_of, predict, prefetch
 
 DEM_OBSERVABLES = tuple(MEASURED_BY)  # what the loop's runs predict
@@ -332,7 +333,7 @@ MAX_REPLICATES = 3  # replicates a diagnosis goes to for a contender's unresolve
 def _model_points(run, base, meas):
     """The model's predictions at the measured points and the points table (measured, model,
     residual, sigma: the measurement's and the prediction's errors together)."""
-    base_pred, _ = run(base.settings, base.name, plan_of(meas))
+    base_pred, runs = run(base.settings, base.name, plan_of(meas))
     pts = []
     for r in meas.itertuples():
         if (r.mixture, r.observable) in base_pred:
@@ -340,7 +341,8 @@ def _model_points(run, base, meas):
             pts.append({"mixture": r.mixture, "observable": r.observable, "measured": r.value, "model": v,
                         "residual": r.value - v, "sigma": math.hypot(r.uncertainty, sem)})
     if not pts:
-        raise InputError(f"model {base.name} has no finished run at the measured points", field="--model")
+        raise CalculationFailed(f"model {base.name} gave no number at the measured points: its runs ended in "
+                                f"{what_runs_ended_in(runs.runs)}")
     return base_pred, pd.DataFrame(pts)
 
 
@@ -349,7 +351,7 @@ def _resolved_on_evidence(entry) -> bool:
 
 
 def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
-             max_replicates=MAX_REPLICATES):
+             max_replicates=MAX_REPLICATES, timeout_s=RUN_TIMEOUT_S):
     from ..dem.models import load_model
     from ..dem.sweep import RESOLUTIONS
     from ..effects import EFFECTS
@@ -367,7 +369,8 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
 
     def run_with(k):
         def run(settings, name, plan):
-            return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=k)
+            return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=k,
+                           timeout_s=timeout_s)
         return run
 
     mixtures = sorted(set(meas.mixture), key=list(case.mixtures).index)
@@ -378,7 +381,7 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
         """The model's and these candidates' probe runs at k replicates, in one queue."""
         return prefetch(case, [(base.settings, base.name, plan_of(meas))]
                         + [(s, name, plan_of(meas)) for n in effect_names for s, name in probe_models(EFFECTS[n], base)],
-                        resolution=resolution, jobs=jobs, replicates=k)
+                        resolution=resolution, jobs=jobs, replicates=k, timeout_s=timeout_s)
 
     # every run known before any runs, in one queue, the dearest first (issue #14: one candidate's
     # sweep after another left a core idle while each waited for its slowest run)

@@ -6,6 +6,7 @@ test may stand in for it with arithmetic."""
 from __future__ import annotations
 
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
+from ..dem.runner import RUN_TIMEOUT_S
 from ..dem.sweep import prediction_sem, run_queue, run_sweep
 
 
@@ -54,23 +55,24 @@ def predictions_of(results) -> dict:
     return out
 
 
-def prefetch(case, requests, *, resolution: str, jobs: int, replicates):
+def prefetch(case, requests, *, resolution: str, jobs: int, replicates, timeout_s: float = RUN_TIMEOUT_S):
     """Run (or find cached) several models' plans as one queue, the dearest run first
     (dem/sweep.py run_queue): ``requests`` are (settings, name, plan); predict then finds them
     cached. Returns the queue's result (how busy the cores were)."""
     order = list(case.mixtures)
     expanded = [(settings, name, [exp], sorted(plan[exp], key=order.index)) for settings, name, plan in requests
                 for exp in sorted(plan, key=list(EXPERIMENTS).index)]
-    return run_queue(case, expanded, resolution=resolution, replicates=replicates, jobs=jobs)
+    return run_queue(case, expanded, resolution=resolution, replicates=replicates, jobs=jobs, timeout_s=timeout_s)
 
 
-def predict(case, settings, name: str, plan: dict, *, resolution: str, jobs: int, replicates) -> tuple[dict, Runs]:
+def predict(case, settings, name: str, plan: dict, *, resolution: str, jobs: int, replicates,
+            timeout_s: float = RUN_TIMEOUT_S) -> tuple[dict, Runs]:
     """Run (or find cached) the model ``settings`` under ``name`` for the plan; (predictions, runs)."""
     order = list(case.mixtures)
     pred, results = {}, []
     for exp in sorted(plan, key=list(EXPERIMENTS).index):
         res = run_sweep(case, [exp], sorted(plan[exp], key=order.index), resolution=resolution, jobs=jobs,
-                        settings=settings, model=name, replicates=replicates)
+                        settings=settings, model=name, replicates=replicates, timeout_s=timeout_s)
         pred.update(predictions_of(res.results[res.results.experiment == exp]))
         results.append(res)
     return pred, Runs(results)

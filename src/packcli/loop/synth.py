@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
+from ..dem.runner import RUN_TIMEOUT_S, what_runs_ended_in
 from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
 
@@ -39,7 +40,8 @@ def parse_noise(items) -> dict[str, float]:
 
 
 def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf", "bulk_pf", "repose_deg"),
-               mixtures=None, repose_mixtures=None, resolution="quick", jobs=1, replicates=1) -> tuple[str, list]:
+               mixtures=None, repose_mixtures=None, resolution="quick", jobs=1, replicates=1,
+               timeout_s=RUN_TIMEOUT_S) -> tuple[str, list]:
     """Run the truth model and return (CSV text, rows). Nothing is written here. The angle of
     repose is made for ``repose_mixtures`` where given (the paper measured the pure powders' heaps
     only), else for ``mixtures``."""
@@ -65,7 +67,8 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
         groups = [([e for e in experiments if e != MEASURED_BY["repose_deg"]], mixtures),
                   ([MEASURED_BY["repose_deg"]], repose_mixtures)]
     sweeps = [run_sweep(case, exps, mixes, resolution=resolution, replicates=replicates, jobs=jobs,
-                        settings=m.settings, model=f"truth-{m.name}", seed_offset=TRUTH_SEED_OFFSET + 10 * seed)
+                        settings=m.settings, model=f"truth-{m.name}", seed_offset=TRUTH_SEED_OFFSET + 10 * seed,
+                        timeout_s=timeout_s)
               for exps, mixes in groups if exps]
     rng = np.random.default_rng(seed)
     table = pd.concat([s.results for s in sweeps], ignore_index=True)
@@ -86,7 +89,8 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
                 if runs and all(st.failure == "no_flow" for st in runs):
                     rows.append((mix, obs, "no_flow", noise[obs]))
     if not rows:
-        raise CalculationFailed(f"the truth model {truth!r} gave no finished run")
+        raise CalculationFailed(f"the truth model {truth!r} gave no finished run: its runs ended in "
+                                f"{what_runs_ended_in(statuses)}")
     out = io.StringIO()
     out.write(f"# synthesised by packcli synth: truth={m.name} effects={m.effects} resolution={resolution} "
               f"seed={seed}\n".replace("'", ""))
@@ -98,13 +102,13 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
 
 
 def run_synth(case_path, truth, out_path, *, noise_items=(), seed=1, observables=None, mixtures=None,
-              repose_mixtures=None, resolution="quick", jobs=1):
+              repose_mixtures=None, resolution="quick", jobs=1, timeout_s=RUN_TIMEOUT_S):
     from ..case.loader import load_case
 
     case = load_case(case_path)
     case.refuse_overwriting_inputs([out_path])
     text, rows = synthesise(case, truth, noise=parse_noise(noise_items), seed=seed,
                             observables=tuple(observables or ("tap_pf", "bulk_pf", "repose_deg")), mixtures=mixtures,
-                            repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs)
+                            repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs, timeout_s=timeout_s)
     write_text(out_path, text)
     return case, rows
