@@ -347,13 +347,13 @@ class QueueResult:
 
 
 def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, timeout_s=RUN_TIMEOUT_S,
-              on_event=None) -> QueueResult:
+              on_event=None, seed_offset=0) -> QueueResult:
     """Sweeps of several models as one queue (issue #14: a diagnosis ran each candidate's sweep
     after the last, each waiting for its slowest run while a core stood idle). ``requests``:
     (settings, model, experiments, mixtures) tuples. Every run of every request is rendered and
     priced first, then all of them run in one pool of ``jobs``, the dearest first; a deck two
     requests share runs once and the other model's folder adopts it. Each model's folder gets its
-    tables as a sweep of its own would write them."""
+    tables as a sweep of its own would write them. ``seed_offset``: every request's seeds (synth's truths)."""
     from contextlib import ExitStack
 
     profile = Profile.from_env(1)
@@ -364,7 +364,7 @@ def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, 
     sweeps = []
     for settings, model, experiments, mixtures in requests:
         rendered = plan(case, experiments, mixtures, resolution=resolution, replicates=replicates, settings=settings,
-                        model=model, version=version)
+                        model=model, version=version, seed_offset=seed_offset)
         folder = sweep_dir(case, model, resolution)
         make_folder(folder / "runs")
         sweeps.append((model, tuple(experiments), rendered, folder))

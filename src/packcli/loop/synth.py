@@ -48,7 +48,7 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
     import pandas as pd
 
     from ..dem.models import load_model
-    from ..dem.sweep import run_sweep
+    from ..dem.sweep import run_queue
 
     for o in observables:
         if o not in SYNTHESISED:
@@ -66,10 +66,11 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
     if repose_mixtures is not None:
         groups = [([e for e in experiments if e != MEASURED_BY["repose_deg"]], mixtures),
                   ([MEASURED_BY["repose_deg"]], repose_mixtures)]
-    sweeps = [run_sweep(case, exps, mixes, resolution=resolution, replicates=replicates, jobs=jobs,
-                        settings=m.settings, model=f"truth-{m.name}", seed_offset=TRUTH_SEED_OFFSET + 10 * seed,
-                        timeout_s=timeout_s)
-              for exps, mixes in groups if exps]
+    # both sets in one queue, the dearest run first: the beds' sweep no longer waits for its
+    # slowest bed before the heaps start
+    sweeps = run_queue(case, [(m.settings, f"truth-{m.name}", exps, mixes) for exps, mixes in groups if exps],
+                       resolution=resolution, replicates=replicates, jobs=jobs, timeout_s=timeout_s,
+                       seed_offset=TRUTH_SEED_OFFSET + 10 * seed).sweeps
     rng = np.random.default_rng(seed)
     table = pd.concat([s.results for s in sweeps], ignore_index=True)
     planned = [r for s in sweeps for r in s.planned]

@@ -1,0 +1,88 @@
+#!/usr/bin/env python3
+"""Is one run's own error honest? For a case and a set of effects, runs each (experiment,
+mixture) on SEEDS seeds and prints, per observable, the mean, the SD over seeds and the rms of the
+runs' own errors (Experiment.within_run_se: a bed's SE over quadrant columns, a plateau's with
+its fit's, a heap's over its sectors) — the error a prediction carries with one replicate
+(issue #14). A ratio own/SD well below 1 means one run claims more than it knows. Cached under
+--work, dearest first.
+
+    python benchmarks/seed_scatter.py --case tests/data/dem_case \\
+        --effects '{"cohesion": {"cohesion_energy_density": 2e4}, "rolling_resistance": {"coefficient": 0.3}}' \\
+        [--experiments tap,repose] [--mixtures 1:0,1:1,0:1] [--seeds 6] [--jobs 2] [--csv FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from packcli.case.loader import load_case  # noqa: E402
+from packcli.dem.cost import forecast, probe  # noqa: E402
+from packcli.dem.experiments import EXPERIMENTS  # noqa: E402
+from packcli.dem.profile import Profile  # noqa: E402
+from packcli.dem.render import render  # noqa: E402
+from packcli.dem.setup import build_setup  # noqa: E402
+from packcli.effects import EFFECTS  # noqa: E402
+from tables import print_and_write, run_largest_first  # noqa: E402
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--case", default=str(ROOT / "tests" / "data" / "dem_case"))
+    ap.add_argument("--effects", default="{}", help="JSON: effect -> its parameters, added to the case's [dem]")
+    ap.add_argument("--experiments", default="tap,repose")
+    ap.add_argument("--mixtures", default="1:0,1:1,0:1")
+    ap.add_argument("--seeds", type=int, default=6)
+    ap.add_argument("--first-seed", type=int, default=1)
+    ap.add_argument("--resolution", default="quick")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--work", default=str(Path(tempfile.gettempdir()) / "packcli-seed-scatter"))
+    ap.add_argument("--csv", help="write the summary here")
+    args = ap.parse_args()
+    case = load_case(args.case)
+    settings = case.dem
+    for name, values in json.loads(args.effects).items():
+        settings = EFFECTS[name].apply(settings, EFFECTS[name].validate(values))
+    version = Profile.from_env().version()
+    jobs = []
+    for exp in args.experiments.split(","):
+        for mixture in args.mixtures.split(","):
+            for seed in range(args.first_seed, args.first_seed + args.seeds):
+                setup = build_setup(case, mixture, exp, resolution=args.resolution, seed=seed, settings=settings)
+                jobs.append((exp, mixture, seed, render(setup, version)))
+    p = probe()
+    done = run_largest_first([j[3] for j in jobs], args.work, args.jobs, [forecast(j[3], {}, p) for j in jobs])
+    runs = []
+    for (exp, mixture, seed, _), st in zip(jobs, done):
+        own = EXPERIMENTS[exp].within_run_se(st.result) if st.ok else {}
+        for obs in EXPERIMENTS[exp].observables:
+            runs.append({"experiment": exp, "mixture": mixture, "observable": obs, "seed": seed,
+                         "status": st.failure or st.status, "value": st.result.get(obs) if st.ok else None,
+                         "own_se": own.get(obs)})
+    df = pd.DataFrame(runs)
+    print_and_write(df, None, "{:.4f}", f"runs (effects {args.effects})")
+    rows = []
+    for (exp, mixture, obs), g in df.groupby(["experiment", "mixture", "observable"], sort=False):
+        ok = g[g.value.notna()]
+        own = [x for x in ok.own_se if x is not None and math.isfinite(x)]
+        sd = float(np.std(ok.value, ddof=1)) if len(ok) > 1 else math.nan
+        rms_own = float(np.sqrt(np.mean(np.square(own)))) if own else math.nan
+        rows.append({"mixture": mixture, "observable": obs, "runs": len(ok), "failed": len(g) - len(ok),
+                     "mean": float(ok.value.mean()) if len(ok) else math.nan, "sd_over_seeds": sd,
+                     "rms_own_se": rms_own, "own_over_sd": rms_own / sd if sd > 0 else math.nan})
+    print()
+    print_and_write(pd.DataFrame(rows), args.csv, "{:.4f}", "over seeds: the SD against one run's own error")
+
+
+if __name__ == "__main__":
+    main()
