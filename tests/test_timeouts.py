@@ -49,7 +49,10 @@ def test_a_run_killed_by_its_limit_runs_again_only_under_a_longer_one(runner, ca
     assert "1 runs (1 cached), 1 failed" in res.stdout, res.output
     assert status_file.stat().st_mtime_ns == written
     res = _sweep(runner, case, "--timeout", KILLING_LIMIT, "--dry-run", "--json")
-    assert res.exit_code == 0 and [r["cached"] for r in json.loads(res.stdout)["runs"]] == [True], res.output
+    assert res.exit_code == 0, res.output
+    assert [(r["cached"], r["timed_out"]) for r in json.loads(res.stdout)["runs"]] == [(True, True)], res.output
+    res = _sweep(runner, case, "--timeout", KILLING_LIMIT, "--dry-run")
+    assert "0 to run (1 done, 1 of them killed by a --timeout no longer than this one" in res.stdout, res.output
 
     # a longer one: the run is tried again, and this time it gives its number
     res = _sweep(runner, case, "--timeout", "600", "--dry-run", "--json")

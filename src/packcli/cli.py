@@ -613,15 +613,19 @@ def _print_dry_run(plan, as_json: bool):
                "convergence": plan.convergence,
                "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
                "wall_time_cap_s": plan.wall_cap_s, "particle_steps": plan.particle_steps,
-               "runs": [{**asdict(f), "cached": f.run_id in plan.cached} for f in plan.forecasts]})
+               "runs": [{**asdict(f), "cached": f.run_id in plan.cached, "timed_out": f.run_id in plan.timed_out}
+                        for f in plan.forecasts]})
         return
     click.echo(f"{'run':<34} {'particles':>9} {'steps':>9} {'cap':>9} {'forecast':>10} {'at most':>10}  basis")
     for f in plan.forecasts:
         done = f.run_id in plan.cached
+        shown = ("timed out" if f.run_id in plan.timed_out else "cached") if done else _seconds(f.wall_s)
         click.echo(f"{f.run_id[:34]:<34} {f.particles:>9} {f.steps:>9.3g} {f.steps_cap:>9.3g} "
-                   f"{'cached' if done else _seconds(f.wall_s):>10} {'' if done else _seconds(f.wall_cap_s):>10}  "
+                   f"{shown:>10} {'' if done else _seconds(f.wall_cap_s):>10}  "
                    f"{f.basis}")
-    click.echo(f"{len(plan.forecasts)} runs, {len(plan.to_run)} to run ({len(plan.cached)} done), "
+    killed = (f", {len(plan.timed_out)} of them killed by a --timeout no longer than this one: a longer one runs them "
+              "again" if plan.timed_out else "")
+    click.echo(f"{len(plan.forecasts)} runs, {len(plan.to_run)} to run ({len(plan.cached)} done{killed}), "
                f"{plan.particle_steps:.3g} particle-steps "
                f"expected; on {plan.jobs} job(s): {_seconds(plan.wall_s)} expected, at most {_seconds(plan.wall_cap_s)} "
                "(every stage to its time cap)")

@@ -64,6 +64,7 @@ class DryRun:
     probe: object  # cost.Probe, or None when LIGGGHTS could not be probed
     probe_error: str
     jobs: int
+    timed_out: set = field(default_factory=set)  # of cached: killed by a limit no longer than this one
 
     @property
     def to_run(self):
@@ -159,8 +160,9 @@ def dry_run(case, experiments, mixtures=None, *, resolution="default", replicate
     folder = sweep_dir(case, model, resolution)
     prices, p, why = price(case, rendered, profile)
     done = set() if force else {r.run_id for r in rendered if is_done(folder / "runs", r.run_id, timeout_s)}
+    timed_out = {i for i in done if load_status(folder / "runs" / i).failure == "timeout"}
     return DryRun(folder, [prices[r.run_id] for r in rendered], convergence_summary(rendered), done, p, why,
-                  int(jobs))
+                  int(jobs), timed_out)
 
 
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
