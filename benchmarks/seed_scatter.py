@@ -2,9 +2,10 @@
 """Is one run's own error honest? For a case and a set of effects, runs each (experiment,
 mixture) on SEEDS seeds and prints, per observable, the mean, the SD over seeds and the rms of the
 runs' own errors (Experiment.within_run_se: a bed's SE over quadrant columns, a plateau's with
-its fit's, a heap's over its sectors) — the error a prediction carries with one replicate
-(issue #14). A ratio own/SD well below 1 means one run claims more than it knows. Cached under
---work, dearest first.
+its fit's, a heap's the larger of its sectors' spread and their line fits') — the error a
+prediction carries with one replicate (issue #14). A ratio own/SD well below 1 means one run
+claims more than it knows; min_own_over_sd is the worst single run. Cached under --work (a run
+cached by an older analysis is read again), dearest first.
 
     python benchmarks/seed_scatter.py --case tests/data/dem_case \\
         --effects '{"cohesion": {"cohesion_energy_density": 2e4}, "rolling_resistance": {"coefficient": 0.3}}' \\
@@ -34,6 +35,10 @@ from packcli.dem.render import render  # noqa: E402
 from packcli.dem.setup import build_setup  # noqa: E402
 from packcli.effects import EFFECTS  # noqa: E402
 from tables import print_and_write, run_largest_first  # noqa: E402
+
+# an observable's older own error beside the one a prediction carries: a heap's SE from the
+# spread between its sectors alone (what a heap's error was before analysis version 2)
+PART = {"repose_deg": "repose_between_sectors_sem"}
 
 
 def main():
@@ -68,18 +73,21 @@ def main():
         for obs in EXPERIMENTS[exp].observables:
             runs.append({"experiment": exp, "mixture": mixture, "observable": obs, "seed": seed,
                          "status": st.failure or st.status, "value": st.result.get(obs) if st.ok else None,
-                         "own_se": own.get(obs)})
+                         "own_se": own.get(obs), "part_se": st.result.get(PART.get(obs, ""))})
     df = pd.DataFrame(runs)
     print_and_write(df, None, "{:.4f}", f"runs (effects {args.effects})")
     rows = []
     for (exp, mixture, obs), g in df.groupby(["experiment", "mixture", "observable"], sort=False):
         ok = g[g.value.notna()]
         own = [x for x in ok.own_se if x is not None and math.isfinite(x)]
+        part = [x for x in ok.part_se if x is not None and math.isfinite(x)]
         sd = float(np.std(ok.value, ddof=1)) if len(ok) > 1 else math.nan
         rms_own = float(np.sqrt(np.mean(np.square(own)))) if own else math.nan
         rows.append({"mixture": mixture, "observable": obs, "runs": len(ok), "failed": len(g) - len(ok),
                      "mean": float(ok.value.mean()) if len(ok) else math.nan, "sd_over_seeds": sd,
-                     "rms_own_se": rms_own, "own_over_sd": rms_own / sd if sd > 0 else math.nan})
+                     "rms_own_se": rms_own, "own_over_sd": rms_own / sd if sd > 0 else math.nan,
+                     "min_own_over_sd": min(own) / sd if own and sd > 0 else math.nan,
+                     "min_sectors_only_over_sd": min(part) / sd if part and sd > 0 else math.nan})
     print()
     print_and_write(pd.DataFrame(rows), args.csv, "{:.4f}", "over seeds: the SD against one run's own error")
 

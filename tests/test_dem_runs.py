@@ -166,6 +166,37 @@ def test_error_line_is_a_crash(tmp_path, dem_case, liggghts):
     assert st.failure == "crashed" and st.message.startswith("ERROR")
 
 
+def test_a_cached_run_read_by_another_analysis_is_read_again_not_rerun(tmp_path, dem_case, liggghts):
+    """The run id is the deck's digest, not the analysis's: a run cached by a packcli whose
+    analysis gave other numbers is read again from its dumps (experiments.ANALYSIS_VERSION), and
+    LIGGGHTS is not started again."""
+    import json
+
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import execute
+
+    r = _render(dem_case)
+    st = execute(r, tmp_path, read_results=read_results, timeout_s=600)
+    assert st.ok and st.analysis_version == read_results.version
+    status, stdout = tmp_path / r.run_id / "status.json", tmp_path / r.run_id / "stdout.txt"
+    ran = stdout.stat().st_mtime_ns
+    # as an older analysis left it: another number, no version
+    old = json.loads(status.read_text())
+    read_now = old["result"]["bulk_pf"]
+    old["result"]["bulk_pf"], old["analysis_version"] = 0.99, None
+    status.write_text(json.dumps(old))
+    again = execute(r, tmp_path, read_results=read_results)
+    assert again.cached and again.result["bulk_pf"] == read_now
+    recorded = json.loads(status.read_text())
+    assert recorded["result"]["bulk_pf"] == read_now and recorded["analysis_version"] == read_results.version
+    assert json.loads((tmp_path / r.run_id / "result.json").read_text())["bulk_pf"] == read_now
+    assert stdout.stat().st_mtime_ns == ran  # read, not run
+    # read by this analysis: taken as recorded, not read a third time
+    recorded["result"]["bulk_pf"] = 0.5
+    status.write_text(json.dumps(recorded))
+    assert execute(r, tmp_path, read_results=read_results).result["bulk_pf"] == 0.5
+
+
 def test_timeout_kills_the_process_group(tmp_path, dem_case, liggghts):
     from packcli.dem.runner import execute
 
@@ -292,9 +323,9 @@ def test_one_beds_own_error_is_the_scatter_between_seeds(dem_runs):
 
 
 def test_one_heaps_sector_scatter_is_about_the_scatter_between_seeds(dem_runs):
-    """A heap's own error is the SE over its fitted sectors (analysis/repose.py). Measured on the
-    test case's 0:1 heap (particle rolling 0.6, 8 seeds): SD over seeds 3.3 deg, rms sector SE
-    4.8 deg: it errs wide, not narrow."""
+    """A heap's own error is the SE over its fitted sectors or, where larger, their line fits'
+    (analysis/repose.py). Measured on the test case's 0:1 heap (particle rolling 0.6, 8 seeds):
+    SD over seeds 3.3 deg, rms sector SE 4.8 deg: it errs wide, not narrow."""
     import numpy as np
 
     heaps = [st for _, st in dem_runs.many([("repose", "0:1", dict(seed=s, effects={"rolling_resistance": {

@@ -34,3 +34,24 @@ def test_flat_bed_has_no_flank():
     x, y = rng.uniform(-10, 10, 2000), rng.uniform(-10, 10, 2000)
     res = angle_of_repose(x, y, np.full(2000, 0.5), np.full(2000, 0.5), radius=10.0)
     assert abs(res["repose_deg"]) < 3 or math.isnan(res["repose_deg"])
+
+
+def test_a_crooked_flank_that_every_sector_shares_is_no_exact_angle():
+    """A heap's error is not only its sectors' spread (analysis/repose.py): a flank that bends the
+    same way in every sector — sectors that agree — gives its angle only as well as a line fits
+    it. Here a 35 deg cone whose flank is stepped into terraces 4 particle radii high: the fitted
+    angle moves 4 deg off the cone's, which the sectors' spread (0.1 deg) would put 40 SE away
+    and the heap's error (the fits', 1.6 deg) within 3."""
+    x, y, z, r = _cone(35.0)
+    surface = 20.0 * math.tan(math.radians(35.0)) - np.hypot(x, y) * math.tan(math.radians(35.0))
+    keep = z + 0.5 <= np.floor(surface / 2.0) * 2.0  # every point under its terrace
+    res = angle_of_repose(x[keep], y[keep], z[keep], r[keep], radius=20.0)
+    off = abs(res["repose_deg"] - 35.0)
+    assert off > 10 * res["repose_between_sectors_sem"]
+    assert off < 3 * res["repose_sem"] and res["repose_sem"] == res["repose_fit_sem"]
+
+
+def test_a_clean_cone_keeps_a_small_error():
+    x, y, z, r = _cone(35.0)
+    res = angle_of_repose(x, y, z, r, radius=20.0)
+    assert res["repose_sem"] < 0.5

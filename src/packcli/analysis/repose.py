@@ -3,8 +3,12 @@
 The heap's surface is the highest particle top (z + r) in each radial bin (and
 azimuthal sectors) about the heap axis; the flank between ``lo`` and ``hi`` of the heap height
 (default 20-80 %, away from the rounded tip and the foot) is fitted with a straight line, one
-per sector. The angle is the mean over sectors; its uncertainty the spread between sectors
-(standard error), and R^2 says how straight the flank was.
+per sector. The angle is the mean over sectors, and R^2 says how straight the flank was. Its
+uncertainty is the larger of two standard errors of that mean: the spread between the sectors,
+and the sectors' own line fits (each slope's SE from its residuals). The spread alone is an SD
+from 2-4 numbers: over six seeds of the test case's cohesive, rolling-resistant heaps (SD 4.8-6.2
+deg, benchmarks/seed_scatter.py, docs/results/heap-seed-scatter.csv) single heaps claimed 0.36 deg
+from two sectors that happened to agree on a crooked flank (R^2 0.40), whose fits said 3.7 deg.
 """
 
 from __future__ import annotations
@@ -49,7 +53,12 @@ def _fit(m, h, lo, hi):
     pred = A @ np.array([slope, icpt])
     ss_res = float(np.sum((h[sel] - pred) ** 2))
     ss_tot = float(np.sum((h[sel] - h[sel].mean()) ** 2))
-    return math.degrees(math.atan(-slope)), (1 - ss_res / ss_tot) if ss_tot > 0 else float("nan"), int(sel.sum())
+    n = int(sel.sum())
+    # the slope's standard error from the residuals (n - 2 degrees of freedom), as an angle
+    sxx = float(np.sum((m[sel] - m[sel].mean()) ** 2))
+    slope_se = math.sqrt(ss_res / (n - 2) / sxx) if sxx > 0 else float("nan")
+    angle_se = math.degrees(slope_se / (1.0 + slope**2))
+    return math.degrees(math.atan(-slope)), (1 - ss_res / ss_tot) if ss_tot > 0 else float("nan"), n, angle_se
 
 
 def angle_of_repose(x, y, z, r, *, center=(0.0, 0.0), radius: float, bin_width: float | None = None,
@@ -63,10 +72,14 @@ def angle_of_repose(x, y, z, r, *, center=(0.0, 0.0), radius: float, bin_width: 
         return {"repose_deg": float("nan"), "note": "no heap flank to fit", "sectors": sectors}
     angles = np.array([f[0] for f in good])
     r2 = np.array([f[1] for f in good])
+    between = float(angles.std(ddof=1) / math.sqrt(len(angles))) if len(angles) > 1 else float("nan")
+    fit = float(math.sqrt(np.mean([f[3] ** 2 for f in good]) / len(good)))
     _, whole = heap_profile(x, y, z, r, center=center, radius=radius, bin_width=bw, sectors=1, floor=floor)
     return {
         "repose_deg": float(angles.mean()),
-        "repose_sem": float(angles.std(ddof=1) / math.sqrt(len(angles))) if len(angles) > 1 else float("nan"),
+        "repose_sem": float(np.nanmax([between, fit])) if math.isfinite(between) or math.isfinite(fit) else math.nan,
+        "repose_between_sectors_sem": between,
+        "repose_fit_sem": fit,
         "repose_sector_deg": angles.tolist(),
         "repose_r2": float(r2.mean()),
         "heap_height": float(np.nanmax(whole)),

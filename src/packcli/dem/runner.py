@@ -64,6 +64,7 @@ class RunStatus:
     result: dict = field(default_factory=dict)
     folder: str = ""
     timeout_s: float | None = None  # the wall-clock limit it ran under (None: recorded before it was kept)
+    analysis_version: int | None = None  # the read_results.version its result came from
 
     @property
     def ok(self) -> bool:
@@ -283,6 +284,7 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     turns the run into a failure with its class, never into a number."""
     if read_results is None or st.status not in ("finished", "not_settled"):
         return st
+    st.analysis_version = getattr(read_results, "version", None)
     if st.status == "not_settled":
         # an arched funnel can keep jiggling (cohesive contacts) and never close its gate: look
         # whether it is a no-flow outcome; an unsettled run never gives a number either way
@@ -359,6 +361,8 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
     final = base / rendered.run_id
     old = load_status(final)
     if not force and reused_status(old, timeout_s):
+        if old.ok and read_results is not None and old.analysis_version != getattr(read_results, "version", None):
+            old = _read_again(old, final, rendered.meta, read_results)
         old.cached = True
         old.folder = str(final)
         return old
@@ -378,6 +382,18 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
                        on_progress=on_progress, cancel=cancel)
     st = collect(st, partial, rendered.meta, read_results)
     return _finish(st, partial, final)
+
+
+def _read_again(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
+    """A finished run whose numbers came from another version of the analysis, read again from
+    its dumps (the deck and the dumps are the same; only what packcli makes of them changed),
+    and recorded so: its status.json and result.json rewritten, or, should the dumps fail the
+    analysis now, its failure recorded and its old result removed."""
+    st = collect(st, folder, meta, read_results)
+    if not st.ok:
+        (folder / RESULT_FILE).unlink(missing_ok=True)
+    write_text(folder / STATUS_FILE, st.to_json())
+    return st
 
 
 def _finish(st: RunStatus, partial: Path, final: Path) -> RunStatus:

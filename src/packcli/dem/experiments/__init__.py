@@ -25,9 +25,18 @@ def experiment(name: str, field: str = "--experiment") -> Experiment:
     return EXPERIMENTS[name]
 
 
+# Bumped whenever the same dumps would give other numbers or errors: a cached run read by an older
+# analysis is read again (dem/runner.py execute). 2: a heap's error counts its sectors' line fits
+# (analysis/repose.py).
+ANALYSIS_VERSION = 2
+
+
 def read_results(folder: Path, meta: dict) -> dict:
     """A finished run's observables, read by its experiment."""
     return EXPERIMENTS[meta["experiment"]].read_results(Path(folder), meta)
+
+
+read_results.version = ANALYSIS_VERSION  # what the runner stamps on the statuses it reads
 
 
 __all__ = ["EXPERIMENTS", "MEASURED_BY", "Experiment", "experiment", "read_results"]
