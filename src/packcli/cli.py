@@ -334,18 +334,22 @@ RESOLUTION = click.Choice(["quick", "default", "fine"])
               help="Comma-separated mixtures whose angle of repose is made (default: as --mixtures; the paper "
               "measured the pure powders' heaps only).")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
+@click.option("--replicates", type=click.IntRange(1, 10), default=1, show_default=True,
+              help="Truth runs per point; a value is their mean, as a laboratory averages repeats (at most 10: "
+                   "--seed N's truth seeds are 1000 + 10 N + 1 ...).")
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @timeout_option
 @interruptible
 @handle_errors
-def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixtures, resolution, jobs, timeout_s):
+def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixtures, resolution, replicates, jobs,
+          timeout_s):
     """Write measurements made by a 'truth' DEM model plus noise, in the measurement schema: data
     with a hidden effect."""
     from .workflows import run_synth
 
     _, rows = run_synth(case, truth, out_path, noise_items=noise, seed=seed, observables=observables,
                         mixtures=mixtures, repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs,
-                        timeout_s=timeout_s)
+                        timeout_s=timeout_s, replicates=replicates)
     click.echo(f"wrote {out_path}: {len(rows)} observations from truth model {truth}")
 
 

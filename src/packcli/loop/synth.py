@@ -1,7 +1,17 @@
 """``packcli synth``: measurements made by a "truth" DEM model, with noise, in the measurement
 schema — data with a hidden effect that anyone can make. The truth runs use their own seeds
 (1001, 1002, ...) and their own results folder, so a model tested against them never shares a
-trajectory with its truth."""
+trajectory with its truth.
+
+A value is the mean of the truth's replicates (``--replicates``, as a laboratory averages repeated
+tests) plus the drawn noise; its stated uncertainty is that noise only. The truth's own scatter
+is not in it, although one truth heap is one realisation of a heap, which another seed's heap
+misses by 4.8-6.2 deg on the test case's cohesive heaps (docs/results/heap-seed-scatter.csv).
+Measured with it in (its replicates' and runs' own errors in quadrature with the noise): the
+pour twin of tests/test_independent_twins.py falls within the noise (chi2/N 1.2; 1.8 with three
+truth repeats, p = 0.08) and the pair twin's joint fit prefers cohesion alone (AICc 10.1, the
+pair explaining 93 % against 92 %, with three repeats): what those twins find rests on the
+truth's scatter left out (issue #14)."""
 
 from __future__ import annotations
 
@@ -12,6 +22,7 @@ import numpy as np
 
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
 from ..dem.runner import RUN_TIMEOUT_S, what_runs_ended_in
+from ..dem.sweep import run_queue
 from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
 
@@ -48,7 +59,6 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
     import pandas as pd
 
     from ..dem.models import load_model
-    from ..dem.sweep import run_queue
 
     for o in observables:
         if o not in SYNTHESISED:
@@ -94,7 +104,7 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
                                 f"{what_runs_ended_in(statuses)}")
     out = io.StringIO()
     out.write(f"# synthesised by packcli synth: truth={m.name} effects={m.effects} resolution={resolution} "
-              f"seed={seed}\n".replace("'", ""))
+              f"seed={seed} replicates={replicates}\n".replace("'", ""))
     out.write("mixture,observable,value,uncertainty,source\n")
     for mix, obs, v, sig in rows:
         val = v if isinstance(v, str) else f"{v:.6g}"
@@ -103,13 +113,14 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
 
 
 def run_synth(case_path, truth, out_path, *, noise_items=(), seed=1, observables=None, mixtures=None,
-              repose_mixtures=None, resolution="quick", jobs=1, timeout_s=RUN_TIMEOUT_S):
+              repose_mixtures=None, resolution="quick", jobs=1, timeout_s=RUN_TIMEOUT_S, replicates=1):
     from ..case.loader import load_case
 
     case = load_case(case_path)
     case.refuse_overwriting_inputs([out_path])
     text, rows = synthesise(case, truth, noise=parse_noise(noise_items), seed=seed,
                             observables=tuple(observables or ("tap_pf", "bulk_pf", "repose_deg")), mixtures=mixtures,
-                            repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs, timeout_s=timeout_s)
+                            repose_mixtures=repose_mixtures, resolution=resolution, jobs=jobs, timeout_s=timeout_s,
+                            replicates=replicates)
     write_text(out_path, text)
     return case, rows
