@@ -294,6 +294,18 @@ def test_the_joint_fit_finds_two_hidden_effects_and_their_strengths():
     assert all(0 <= a <= 10 for c in combos for a in c["scales"])
 
 
+def test_a_pair_ahead_of_one_effect_by_less_than_two_in_aicc_is_said_to_be_no_clear_preference():
+    def combo(effects, aicc):
+        return {"effects": effects, "aicc": aicc, "explained": 0.9, "implied": [1.0] * len(effects),
+                "parameters": ["p"] * len(effects), "units": ["1"] * len(effects)}
+
+    clear = diag_mod.together_text([combo(["a", "b"], 10.0), combo(["a"], 12.5)])
+    assert clear.startswith(". Together, by AICc: a (p 1) + b (p 1)") and "not clearly" not in clear
+    weak = diag_mod.together_text([combo(["a", "b"], 23.7), combo(["a"], 25.6)])  # the pair twin's margin
+    assert "ahead by less than 2: these data do not clearly ask for more than one effect" in weak
+    assert diag_mod.together_text([combo(["a"], 5.0), combo(["a", "b"], 6.0)]) == ""  # one effect leads
+
+
 def test_the_joint_fit_weighs_only_as_many_effects_as_its_points_allow():
     # AICc's small-sample term needs n - k - 1 > 0: two points (the paper case's pure powders'
     # tap PFs) fit no effect together with another, three fit one at a time, four a pair

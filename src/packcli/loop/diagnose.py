@@ -437,13 +437,31 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     if len(names) > 1 and most_combined(int(common.sum())) < 2:
         notes.append(f"several at once: {int(common.sum())} point(s) weigh no two effects together by AICc (a pair "
                      "needs 4 points or more: measure more mixtures or observables)")
-    best = combos[0] if combos else None
-    if best and len(best["effects"]) > 1 and verdict not in ("within_noise",):
-        sentence += (f". Together, by AICc: {combination_text(best)} explain {100 * best['explained']:.0f} % "
-                     f"(AICc {best['aicc']:.1f}; the best single effect "
-                     f"{min((c['aicc'] for c in combos if len(c['effects']) == 1), default=math.nan):.1f})")
+    if verdict not in ("within_noise",):
+        sentence += together_text(combos)
     return Diagnosis(base.name, resolution, ranking, triage(case, points), sentence, chi2, points, verdict,
                      notes + more, combos)
+
+
+# an AICc lead below this is no clear preference: models within 2 of the best both have
+# substantial support (Burnham & Anderson, Model Selection and Multimodel Inference, 2nd ed.
+# 2002, sec. 2.6)
+CLEAR_AICC = 2.0
+
+
+def together_text(combos) -> str:
+    """The sentence's clause on several effects at once, where a combination leads the joint fit
+    (nothing otherwise): by how much it leads the best single effect, and, by less than
+    CLEAR_AICC, that the data do not clearly ask for more than one."""
+    best = combos[0] if combos else None
+    if not best or len(best["effects"]) < 2:
+        return ""
+    single = min((c["aicc"] for c in combos if len(c["effects"]) == 1), default=math.nan)
+    text = (f". Together, by AICc: {combination_text(best)} explain {100 * best['explained']:.0f} % "
+            f"(AICc {best['aicc']:.1f}; the best single effect {single:.1f})")
+    if single - best["aicc"] < CLEAR_AICC:
+        text += (f", ahead by less than {CLEAR_AICC:g}: these data do not clearly ask for more than one effect")
+    return text
 
 
 def combination_text(c) -> str:
