@@ -1,6 +1,6 @@
 """``packcli synth``: measurements made by a "truth" DEM model, with noise, in the measurement
 schema — data with a hidden effect that anyone can make. The truth runs use their own seeds
-(1001, 1002, ...) and their own results folder, so a model tested against them never shares a
+(1000 + 10 x --seed + 1, + 2, ...) and their own results folder, so a model tested against them never shares a
 trajectory with its truth.
 
 A value is the mean of the truth's replicates (``--replicates``, as a laboratory averages repeated
