@@ -13,7 +13,7 @@ import sys
 import click
 
 from . import __version__
-from .dem.runner import RUN_TIMEOUT_S
+from .dem import RUN_TIMEOUT_S
 from .errors import InputError, PackcliError, one_line
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .case.loader import load_case
 from .compare import compare
-from .dem.runner import RUN_TIMEOUT_S
+from .dem import RUN_TIMEOUT_S
 from .errors import InputError
 from .magnetic import claim_check, magnetic_table
 from .models.desmond import mixture_moments_from_psd

@@ -30,12 +30,10 @@ from pathlib import Path
 from ..constants import GRAVITY
 from ..errors import InputError, PackcliError, ReadError, SetupError
 from ..fileio import CONFIG_CAP, dumps, read_regular, write_text
+from . import RUN_TIMEOUT_S
 from .deck_check import check_deck
 from .profile import Profile
 from .run_folder import INPUT_CAP, PID_FILE, RESULT_FILE, STATUS_FILE
-
-# a run's wall-clock limit unless the user sets one (--timeout)
-RUN_TIMEOUT_S = 3600.0
 
 _CHUNK = re.compile(r"^PACKCLI chunk (\S+) (\d+) (\S+) (\d+)", re.M)
 _MARK = re.compile(r"^PACKCLI (settled|not_settled) (\S+) (\d+) (\S+)", re.M)

@@ -29,11 +29,12 @@ from ..case.dem_table import RESOLUTIONS
 from ..case.validate import slug
 from ..errors import InputError, PackcliError
 from ..fileio import dumps, write_text
+from . import RUN_TIMEOUT_S
 from .cost import ProbeFailed, forecast, makespan, probe, work_history
 from .experiments import EXPERIMENTS, experiment, read_results
 from .profile import Profile
 from .render import render
-from .runner import RUN_TIMEOUT_S, adopt_finished, execute, load_status, reused_status
+from .runner import adopt_finished, execute, load_status, reused_status
 from .setup import build_setup
 
 

@@ -32,7 +32,7 @@ from scipy.optimize import least_squares, minimize_scalar
 
 from ..dem.experiments import MEASURED_BY
 from ..dem.models import load_model, write_model
-from ..dem.runner import RUN_TIMEOUT_S
+from ..dem import RUN_TIMEOUT_S
 from ..errors import CalculationFailed, InputError
 from ..observables import display
 from .predict import plan_of, predict

@@ -45,7 +45,8 @@ import pandas as pd
 
 from ..constants import GRAVITY
 from ..dem.experiments import MEASURED_BY
-from ..dem.runner import RUN_TIMEOUT_S, what_runs_ended_in
+from ..dem import RUN_TIMEOUT_S
+from ..dem.runner import what_runs_ended_in
 from ..errors import CalculationFailed, InputError
 from .predict import plan_of, predict, prefetch
 

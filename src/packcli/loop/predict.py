@@ -6,7 +6,7 @@ test may stand in for it with arithmetic."""
 from __future__ import annotations
 
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
-from ..dem.runner import RUN_TIMEOUT_S
+from ..dem import RUN_TIMEOUT_S
 from ..dem.sweep import prediction_sem, run_queue, run_sweep
 
 

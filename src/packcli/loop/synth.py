@@ -21,7 +21,8 @@ import math
 import numpy as np
 
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
-from ..dem.runner import RUN_TIMEOUT_S, what_runs_ended_in
+from ..dem import RUN_TIMEOUT_S
+from ..dem.runner import what_runs_ended_in
 from ..dem.sweep import run_queue
 from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
