@@ -41,6 +41,48 @@ from tables import print_and_write, run_largest_first  # noqa: E402
 PART = {"repose_deg": "repose_between_sectors_sem"}
 
 
+def scatter(case, settings, experiments, mixtures, seeds, *, first_seed=1, resolution="quick", jobs=2, work):
+    """Run every (experiment, mixture) on ``seeds`` seeds; (runs table, summary table)."""
+    version = Profile.from_env().version()
+    jobs_ = []
+    for exp in experiments:
+        for mixture in mixtures:
+            for seed in range(first_seed, first_seed + seeds):
+                setup = build_setup(case, mixture, exp, resolution=resolution, seed=seed, settings=settings)
+                jobs_.append((exp, mixture, seed, render(setup, version)))
+    p = probe()
+    done = run_largest_first([j[3] for j in jobs_], work, jobs, [forecast(j[3], {}, p) for j in jobs_])
+    runs = []
+    for (exp, mixture, seed, _), st in zip(jobs_, done):
+        own = EXPERIMENTS[exp].within_run_se(st.result) if st.ok else {}
+        for obs in EXPERIMENTS[exp].observables:
+            runs.append({"experiment": exp, "mixture": mixture, "observable": obs, "seed": seed,
+                         "status": st.failure or st.status, "value": st.result.get(obs) if st.ok else None,
+                         "own_se": own.get(obs), "part_se": st.result.get(PART.get(obs, "")),
+                         "wall_s": st.wall_time_s})
+    df = pd.DataFrame(runs)
+    rows = []
+    for (exp, mixture, obs), g in df.groupby(["experiment", "mixture", "observable"], sort=False):
+        ok = g[g.value.notna()]
+        own = [x for x in ok.own_se if x is not None and math.isfinite(x)]
+        part = [x for x in ok.part_se if x is not None and math.isfinite(x)]
+        sd = float(np.std(ok.value, ddof=1)) if len(ok) > 1 else math.nan
+        rms_own = float(np.sqrt(np.mean(np.square(own)))) if own else math.nan
+        rows.append({"mixture": mixture, "observable": obs, "runs": len(ok), "failed": len(g) - len(ok),
+                     "mean": float(ok.value.mean()) if len(ok) else math.nan, "sd_over_seeds": sd,
+                     "rms_own_se": rms_own, "own_over_sd": rms_own / sd if sd > 0 else math.nan,
+                     "min_own_over_sd": min(own) / sd if own and sd > 0 else math.nan,
+                     "min_sectors_only_over_sd": min(part) / sd if part and sd > 0 else math.nan,
+                     "median_wall_s": float(g.wall_s.median())})
+    return df, pd.DataFrame(rows)
+
+
+def with_effects(settings, effects_json: str):
+    for name, values in json.loads(effects_json).items():
+        settings = EFFECTS[name].apply(settings, EFFECTS[name].validate(values))
+    return settings
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default=str(ROOT / "tests" / "data" / "dem_case"))
@@ -55,41 +97,12 @@ def main():
     ap.add_argument("--csv", help="write the summary here")
     args = ap.parse_args()
     case = load_case(args.case)
-    settings = case.dem
-    for name, values in json.loads(args.effects).items():
-        settings = EFFECTS[name].apply(settings, EFFECTS[name].validate(values))
-    version = Profile.from_env().version()
-    jobs = []
-    for exp in args.experiments.split(","):
-        for mixture in args.mixtures.split(","):
-            for seed in range(args.first_seed, args.first_seed + args.seeds):
-                setup = build_setup(case, mixture, exp, resolution=args.resolution, seed=seed, settings=settings)
-                jobs.append((exp, mixture, seed, render(setup, version)))
-    p = probe()
-    done = run_largest_first([j[3] for j in jobs], args.work, args.jobs, [forecast(j[3], {}, p) for j in jobs])
-    runs = []
-    for (exp, mixture, seed, _), st in zip(jobs, done):
-        own = EXPERIMENTS[exp].within_run_se(st.result) if st.ok else {}
-        for obs in EXPERIMENTS[exp].observables:
-            runs.append({"experiment": exp, "mixture": mixture, "observable": obs, "seed": seed,
-                         "status": st.failure or st.status, "value": st.result.get(obs) if st.ok else None,
-                         "own_se": own.get(obs), "part_se": st.result.get(PART.get(obs, ""))})
-    df = pd.DataFrame(runs)
+    df, summary = scatter(case, with_effects(case.dem, args.effects), args.experiments.split(","),
+                          args.mixtures.split(","), args.seeds, first_seed=args.first_seed,
+                          resolution=args.resolution, jobs=args.jobs, work=args.work)
     print_and_write(df, None, "{:.4f}", f"runs (effects {args.effects})")
-    rows = []
-    for (exp, mixture, obs), g in df.groupby(["experiment", "mixture", "observable"], sort=False):
-        ok = g[g.value.notna()]
-        own = [x for x in ok.own_se if x is not None and math.isfinite(x)]
-        part = [x for x in ok.part_se if x is not None and math.isfinite(x)]
-        sd = float(np.std(ok.value, ddof=1)) if len(ok) > 1 else math.nan
-        rms_own = float(np.sqrt(np.mean(np.square(own)))) if own else math.nan
-        rows.append({"mixture": mixture, "observable": obs, "runs": len(ok), "failed": len(g) - len(ok),
-                     "mean": float(ok.value.mean()) if len(ok) else math.nan, "sd_over_seeds": sd,
-                     "rms_own_se": rms_own, "own_over_sd": rms_own / sd if sd > 0 else math.nan,
-                     "min_own_over_sd": min(own) / sd if own and sd > 0 else math.nan,
-                     "min_sectors_only_over_sd": min(part) / sd if part and sd > 0 else math.nan})
     print()
-    print_and_write(pd.DataFrame(rows), args.csv, "{:.4f}", "over seeds: the SD against one run's own error")
+    print_and_write(summary, args.csv, "{:.4f}", "over seeds: the SD against one run's own error")
 
 
 if __name__ == "__main__":
