@@ -56,11 +56,19 @@ def liggghts():
 def shared_twin_case(tmp_path_factory, liggghts):
     """One copy of the small DEM case for every twin test (tests/test_twins.py,
     tests/test_independent_twins.py): each module writes its truth model files into its models/,
-    and the model's and its probes' runs, cached in its results, are run once for all of them."""
+    and the model's and its probes' runs, cached in its results, are run once for all of them.
+
+    Its heaps are poured on a plate of 24 diameters, not the case's 16: a heap of a few hundred
+    spheres lies at half the angle of a larger one and scatters three times as much
+    (benchmarks/heap_size.py, docs/results/heap-plate-size.csv: 16.0 +- 6.2 deg at 16 diameters,
+    31.8 +- 3.7 at 24, 31.5 +- 1.9 at 32), so at 16 a twin's heaps measure their own smallness."""
     import shutil
 
     d = tmp_path_factory.mktemp("twins") / "case"
     shutil.copytree(DEM_CASE, d)
+    text = (d / "case.toml").read_text()
+    assert text.count("plate_diameters = 16.0") == 1
+    (d / "case.toml").write_text(text.replace("plate_diameters = 16.0", "plate_diameters = 24.0"))
     (d / "models").mkdir()
     return d
 

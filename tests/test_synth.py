@@ -1,5 +1,6 @@
 """synth's measurements: a value is the mean of the truth's repeats (--replicates, as a laboratory
-averages repeated tests), and the file says how many. Real runs of the test case's poured beds."""
+averages repeated tests), and the file says how many; its uncertainty counts the truth's own
+scatter. Real runs of the test case's poured beds."""
 
 import json
 import shutil
@@ -30,7 +31,11 @@ def test_a_synthesised_value_is_the_mean_of_the_truths_repeats(runner, tmp_path,
     assert len(beds) == 3
     pf = np.array([b["bulk_pf"] for b in beds])
     assert value == pytest.approx(pf.mean(), abs=1e-6)  # no noise drawn: the mean itself
-    # the stated uncertainty is the noise drawn (loop/synth.py: the truth's own scatter is not in it)
-    assert uncertainty == 0.0
+    # no noise drawn, so the stated uncertainty is the truth's own: the SE of the three seeds'
+    # mean and the beds' own errors (quadrant columns) for a mean of three, in quadrature
+    own = np.array([b["bulk_pf_sem"] for b in beds])
+    expected = np.hypot(pf.std(ddof=1) / np.sqrt(3), np.sqrt(np.mean(own**2) / 3))
+    assert uncertainty == pytest.approx(expected, rel=1e-3)
+    assert uncertainty > 0
     # three seeds of one bed, not one bed three times
     assert len(set(np.round(pf, 6))) == 3

@@ -4,14 +4,14 @@ schema — data with a hidden effect that anyone can make. The truth runs use th
 trajectory with its truth.
 
 A value is the mean of the truth's replicates (``--replicates``, as a laboratory averages repeated
-tests) plus the drawn noise; its stated uncertainty is that noise only. The truth's own scatter
-is not in it, although one truth heap is one realisation of a heap, which another seed's heap
-misses by 4.8-6.2 deg on the test case's cohesive heaps (docs/results/heap-seed-scatter.csv).
-Measured with it in (its replicates' and runs' own errors in quadrature with the noise): the
-pour twin of tests/test_independent_twins.py falls within the noise (chi2/N 1.2; 1.8 with three
-truth repeats, p = 0.08) and the pair twin's joint fit prefers cohesion alone (AICc 10.1, the
-pair explaining 93 % against 92 %, with three repeats): what those twins find rests on the
-truth's scatter left out (issue #14)."""
+tests) plus the drawn noise. Its stated uncertainty is the noise and the truth's own error in
+quadrature — its replicates' scatter and its runs' own errors, as a DEM prediction's
+(dem/sweep.py prediction_sem): one truth heap is one realisation of a heap, which another seed's
+heap misses by 2.6-3.7 deg on the twins' plate (docs/results/heap-plate-size.csv), and data that
+left it out would hold a model to a truth's accident. Stating the noise alone, as synth did
+before, hid that: with the truth's scatter counted the twins of tests/test_independent_twins.py on the
+case's own 16-diameter plate lost their pour twin to the noise (chi2/N 1.2, even with three
+truth repeats) — one reason the twins pour their heaps on a larger plate."""
 
 from __future__ import annotations
 
@@ -23,7 +23,7 @@ import numpy as np
 from ..dem.experiments import EXPERIMENTS, MEASURED_BY
 from ..dem import RUN_TIMEOUT_S
 from ..dem.runner import what_runs_ended_in
-from ..dem.sweep import run_queue
+from ..dem.sweep import prediction_sem, run_queue
 from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
 
@@ -94,7 +94,12 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
                 continue
             v = float(sel.value.iloc[0])
             if math.isfinite(v):
-                rows.append((mix, obs, v + rng.normal(0.0, noise[obs]) if noise[obs] > 0 else v, noise[obs]))
+                # the truth's mean is known to its own error, as the model's prediction is: the
+                # replicates' scatter and the runs' own errors (dem/sweep.py prediction_sem)
+                own = prediction_sem(float(sel["sem"].iloc[0]),
+                                     float(sel["within_sem"].iloc[0]) if "within_sem" in sel else math.nan)
+                rows.append((mix, obs, v + rng.normal(0.0, noise[obs]) if noise[obs] > 0 else v,
+                             math.hypot(noise[obs], own)))
             elif obs == "repose_deg":
                 runs = [st for r, st in zip(planned, statuses)
                         if r.meta["mixture"] == mix and r.meta["experiment"] == MEASURED_BY[obs]]
