@@ -6,8 +6,8 @@ trajectory with its truth.
 A value is the mean of the truth's replicates (``--replicates``, as a laboratory averages repeated
 tests) plus the drawn noise. Its stated uncertainty is the noise and the truth's own error in
 quadrature — its replicates' scatter and its runs' own errors, as a DEM prediction's
-(dem/sweep.py prediction_sem): one truth heap is one realisation of a heap, which another seed's
-heap misses by 2.6-3.7 deg on the twins' plate (docs/results/heap-plate-size.csv), and data that
+(dem/sweep.py prediction_sem): one truth heap is one realisation of a heap, and heaps scatter by
+2.6-3.7 deg (SD over seeds) on the twins' plate (docs/results/heap-plate-size.csv): data that
 left it out would hold a model to a truth's accident. Stating the noise alone, as synth did
 before, hid that: with the truth's scatter counted the twins of tests/test_independent_twins.py on the
 case's own 16-diameter plate lost their pour twin to the noise (chi2/N 1.2, even with three
