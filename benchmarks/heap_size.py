@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from packcli.case.dem_table import REPOSE_KEYS  # noqa: E402
 from packcli.case.loader import load_case  # noqa: E402
 from seed_scatter import scatter, with_effects  # noqa: E402
 from tables import print_and_write  # noqa: E402
@@ -48,6 +49,9 @@ def main():
     case = load_case(args.case)
     settings = with_effects(case.dem, args.effects)
     extra = {k: float(v) for k, _, v in (item.partition("=") for item in args.repose)}
+    unknown = sorted(set(extra) - set(REPOSE_KEYS))
+    if unknown:
+        ap.error(f"not a [dem.repose] key: {', '.join(unknown)} (one of {', '.join(REPOSE_KEYS)})")
     settings = dataclasses.replace(settings, repose={**settings.repose, **extra})
     tables = []
     for plate in (float(x) for x in args.plates.split(",")):
