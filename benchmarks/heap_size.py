@@ -48,10 +48,20 @@ def main():
     args = ap.parse_args()
     case = load_case(args.case)
     settings = with_effects(case.dem, args.effects)
-    extra = {k: float(v) for k, _, v in (item.partition("=") for item in args.repose)}
+    extra = {}
+    for item in args.repose:
+        k, _, v = item.partition("=")
+        try:
+            extra[k] = float(v)
+        except ValueError:
+            ap.error(f"--repose {item!r}: KEY=NUMBER")
     unknown = sorted(set(extra) - set(REPOSE_KEYS))
     if unknown:
         ap.error(f"not a [dem.repose] key: {', '.join(unknown)} (one of {', '.join(REPOSE_KEYS)})")
+    for k, x in extra.items():  # the ranges a case file's [dem.repose] is held to
+        lo, hi = REPOSE_KEYS[k]
+        if not lo <= x <= hi:
+            ap.error(f"--repose {k}={x:g} is outside {lo:g}..{hi:g}")
     settings = dataclasses.replace(settings, repose={**settings.repose, **extra})
     tables = []
     for plate in (float(x) for x in args.plates.split(",")):

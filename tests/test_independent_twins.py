@@ -51,15 +51,15 @@ def twin_case(shared_twin_case):
 PURE_HEAPS = "1:0,0:1"
 
 
-def diagnosis(case, truth, heaps=PURE_HEAPS):
+def diagnosis(case, truth):
     from click.testing import CliRunner
 
     runner = CliRunner()
     data = case / f"synth_{truth}.csv"
     res = runner.invoke(main, ["synth", str(case), "--truth", f"truth_{truth}", "--seed", "5", "-o", str(data),
-                               "--mixtures", "1:0,1:1,0:1", "--repose-mixtures", heaps, "--jobs", "2"])
+                               "--mixtures", "1:0,1:1,0:1", "--repose-mixtures", PURE_HEAPS, "--jobs", "2"])
     assert res.exit_code == 0, res.output
-    assert {l.split(",")[0] for l in data.read_text().splitlines() if ",repose_deg," in l} <= set(heaps.split(","))
+    assert {l.split(",")[0] for l in data.read_text().splitlines() if ",repose_deg," in l} <= set(PURE_HEAPS.split(","))
     res = runner.invoke(main, ["diagnose", str(case), "--measurements", str(data), "--candidates", CANDIDATES,
                                "--jobs", "2", "--json"])
     assert res.exit_code == 0, res.output
