@@ -171,3 +171,21 @@ def test_each_run_carries_its_own_error_into_the_prediction(swept):
     for m in ("1:0", "0:1"):
         row = runs[runs.mixture == m].iloc[0]
         assert row.bulk_pf_within_se > 0 and pred[(m, "bulk_pf")][1] == pytest.approx(row.bulk_pf_within_se)
+
+
+def test_predict_gives_the_plan_s_points_only(swept):
+    """The sweep folder's table keeps earlier sweeps' mixtures (the fixture ran 1:0 and 0:1): a
+    prediction for 0:1 alone is 0:1's, so that diagnose's "measurement that would separate them"
+    never depends on what an earlier sweep left behind."""
+    from packcli.case.loader import load_case
+    from packcli.dem.models import load_model
+    from packcli.loop.predict import predict
+
+    case_dir, _ = swept
+    case = load_case(case_dir)
+    pred, runs = predict(case, load_model(case, "baseline").settings, "baseline", {"tap": ["0:1"]},
+                         resolution="quick", jobs=1, replicates=None)
+    table = pd.read_csv(case_dir / "results" / "dem" / "baseline" / "quick" / "results.csv")
+    assert set(table.mixture) == {"1:0", "0:1"}  # the older point is still in the folder's table
+    assert {m for m, _ in pred} == {"0:1"} and ("0:1", "tap_pf") in pred
+    assert [st.ok for st in runs.runs] == [True]

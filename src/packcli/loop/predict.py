@@ -67,12 +67,13 @@ def prefetch(case, requests, *, resolution: str, jobs: int, replicates, timeout_
 
 def predict(case, settings, name: str, plan: dict, *, resolution: str, jobs: int, replicates,
             timeout_s: float = RUN_TIMEOUT_S) -> tuple[dict, Runs]:
-    """Run (or find cached) the model ``settings`` under ``name`` for the plan; (predictions, runs)."""
+    """Run (or find cached) the model ``settings`` under ``name`` for the plan; (predictions, runs).
+    Only the plan's points: the sweep folder's table also keeps earlier sweeps' mixtures."""
     order = list(case.mixtures)
     pred, results = {}, []
     for exp in sorted(plan, key=list(EXPERIMENTS).index):
         res = run_sweep(case, [exp], sorted(plan[exp], key=order.index), resolution=resolution, jobs=jobs,
                         settings=settings, model=name, replicates=replicates, timeout_s=timeout_s)
-        pred.update(predictions_of(res.results[res.results.experiment == exp]))
+        pred.update(predictions_of(res.own_results()))
         results.append(res)
     return pred, Runs(results)
