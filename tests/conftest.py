@@ -7,6 +7,27 @@ PAPER_CASE = ROOT / "cases" / "fe-amorphous-bimodal"
 DATA = Path(__file__).resolve().parent / "data"
 
 
+def _tree(root: Path) -> dict:
+    """Every file of a case with its size and mtime, but the DEM run cache (results/dem: a sweep
+    of the user's own may be filling it while the tests run)."""
+    files = (p for p in root.rglob("*") if p.is_file() and p.relative_to(root).parts[:2] != ("results", "dem"))
+    return {str(p.relative_to(root)): (p.stat().st_size, p.stat().st_mtime_ns) for p in files}
+
+
+@pytest.fixture(scope="session", autouse=True)
+def bundled_cases_untouched():
+    """The suite leaves the checkout's cases as it found them: a compare on the bundled case once
+    appended to its error ledger (results/ledger.sqlite), so the user's `packcli history` listed
+    the tests' comparisons. Tests that write copy the case or pass --no-ledger."""
+    roots = [PAPER_CASE, DATA / "dem_case"]
+    before = [_tree(r) for r in roots]
+    yield
+    for root, old in zip(roots, before):
+        new = _tree(root)
+        changed = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
+        assert not changed, f"the tests wrote into {root}: {changed[:5]}"
+
+
 @pytest.fixture(scope="session", autouse=True)
 def probe_cache(tmp_path_factory):
     """The speed probe's cache (packcli/dem/cost.py) of this test session: probed once, and never

@@ -52,7 +52,7 @@ def test_psd_shows_ours_beside_table(runner):
 def test_compare_writes_csv_json_png(runner, tmp_path):
     out = tmp_path / "cmp"
     res = runner.invoke(main, ["compare", str(PAPER_CASE), "--model", "table:desmond", "--model", "table:edem",
-                               "-o", str(out)])
+                               "-o", str(out), "--no-ledger"])
     assert res.exit_code == 0, res.output
     assert "RMSE 7.70" in res.output and "RMSE 2.95" in res.output
     assert "optimum measured 5:3, predicted 6:2" in res.output
@@ -71,7 +71,7 @@ def test_compare_writes_csv_json_png(runner, tmp_path):
 
 def test_compare_json_goes_to_stdout(runner, tmp_path):
     res = runner.invoke(main, ["compare", str(PAPER_CASE), "--model", "desmond:moments=table", "--json",
-                               "--no-plot", "-o", str(tmp_path / "o")])
+                               "--no-plot", "-o", str(tmp_path / "o"), "--no-ledger"])
     assert res.exit_code == 0
     doc = json.loads(res.output)
     assert doc["models"]["desmond:moments=table"]["tap_pf"]["n_out_of_range"] == 9
@@ -92,7 +92,7 @@ def test_compare_default_folder_is_slugged(runner, tmp_path):
 def test_compare_own_measurements(runner, tmp_path):
     res = runner.invoke(main, ["compare", str(PAPER_CASE), "--measurements",
                                str(PAPER_CASE / "table2_tap_density.csv"), "--model", "table:desmond",
-                               "--no-plot", "-o", str(tmp_path)])
+                               "--no-plot", "-o", str(tmp_path), "--no-ledger"])
     assert res.exit_code == 0, res.output
     assert "RMSE 7.7" in res.output
 
@@ -207,7 +207,7 @@ def test_no_flow_is_an_outcome_not_a_number(runner, tmp_path):
     m = tmp_path / "m.csv"
     m.write_text("mixture,observable,value,uncertainty\n8:0,repose_deg,no_flow,\n0:8,repose_deg,25.4,1.59\n")
     res = runner.invoke(main, ["compare", str(PAPER_CASE), "--measurements", str(m), "--model", "table:edem",
-                               "--no-plot", "-o", str(tmp_path / "o"), "--json"])
+                               "--no-plot", "-o", str(tmp_path / "o"), "--json", "--no-ledger"])
     assert res.exit_code == 0, res.stderr
     doc = json.loads(res.output)
     assert doc["models"]["table:edem"]["repose_deg"]["n"] == 1  # the number-less point is not in the metrics
