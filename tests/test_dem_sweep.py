@@ -79,6 +79,30 @@ def test_compare_reads_the_sweep(swept, tmp_path):
     assert m["n"] == 2
 
 
+def test_compare_weighs_each_dem_point_by_its_own_error_too(swept, tmp_path):
+    """Issue #14, noise in every comparison: a DEM point's z is its residual over the measurement's
+    sigma and the prediction's own (one replicate: the run's within-run error) in quadrature, so a
+    DEM point is not a miss for the noise of its own run; both sigmas are in points.csv."""
+    import math
+
+    from click.testing import CliRunner
+
+    case, _ = swept
+    out = tmp_path / "cmp"
+    res = CliRunner().invoke(main, ["compare", str(case), "--model", "dem:resolution=quick", "--no-plot",
+                                    "--no-ledger", "-o", str(out)])
+    assert res.exit_code == 0, res.output
+    pts = pd.read_csv(out / "points.csv")
+    runs = pd.read_csv(case / "results" / "dem" / "baseline" / "quick" / "runs.csv").set_index("mixture")
+    taps = pts[pts.observable == "tap_pf"]
+    assert len(taps) == 2
+    for r in taps.itertuples():
+        own = runs.loc[r.mixture, "tap_pf_within_se"]  # the run's own error (one replicate)
+        assert r.sigma_predicted == pytest.approx(own, rel=1e-4) and own > 0
+        assert r.z == pytest.approx(r.residual / math.hypot(r.sigma, own), rel=1e-4)
+        assert abs(r.z) < abs(r.residual / r.sigma)  # the run's noise counted: a smaller |z|
+
+
 def test_compare_without_a_sweep_says_what_to_do(tmp_path):
     from click.testing import CliRunner
     from conftest import DEM_CASE

@@ -1,8 +1,10 @@
 """Hold model predictions against measurements: residuals, z-scores, flags and metrics.
 
 Conventions (also in the README): residual = measured - predicted, so a positive residual or
-bias means the model predicts too low; z = residual / sigma of the measurement; a point is
-flagged when |z| > 2 or the model is used outside its range. Metrics of packing fractions are in
+bias means the model predicts too low; z = residual / the measurement's sigma and the
+prediction's own (a DEM sweep's replicates and runs; models/base.py) in quadrature, so a DEM
+point is not called a miss for its own noise; a point is flagged when |z| > 2 or the model is
+used outside its range. Metrics of packing fractions are in
 percentage points, angles in degrees.
 """
 
@@ -48,10 +50,12 @@ def compare(case, models) -> Comparison:
             outcomes.append({"model": model.name, "mixture": r.mixture, "observable": r.observable,
                              "measured": r.outcome, "predicted": said, "agree": said == r.outcome})
         pred = pred[pred.value.notna()]
-        pts = meas.merge(pred[["mixture", "observable", "value", "in_range", "anchored", "note"]],
+        pts = meas.merge(pred[["mixture", "observable", "value", "in_range", "anchored", "note", "sigma"]]
+                         .rename(columns={"sigma": "sigma_predicted"}),
                          on=["mixture", "observable"], suffixes=("_measured", "_predicted"))
         pts = pts.rename(columns={"value_measured": "measured", "value_predicted": "predicted",
                                   "uncertainty": "sigma"})
+        pts["sigma_predicted"] = pts.sigma_predicted.astype(float).fillna(0.0)
         pts.insert(0, "model", model.name)
         frames.append(pts)
     if not frames or all(f.empty for f in frames):
@@ -61,14 +65,14 @@ def compare(case, models) -> Comparison:
     pts = pd.concat(frames, ignore_index=True)
     pts["x"] = [case.x_of(m) for m in pts.mixture]
     pts["residual"] = pts.measured - pts.predicted
-    pts["z"] = pts.residual / pts.sigma
+    pts["z"] = pts.residual / np.hypot(pts.sigma, pts.sigma_predicted)
     pts["flag"] = [_flag(z, ok, a) for z, ok, a in zip(pts.z, pts.in_range, pts.anchored)]
     order = {lab: i for i, lab in enumerate(case.mixtures)}
     morder = {m.name: i for i, m in enumerate(models)}
     pts["_o"] = pts.mixture.map(order)
     pts["_m"] = pts.model.map(morder)
     pts = pts.sort_values(["_m", "observable", "_o"], kind="stable").drop(columns=["_o", "_m"])
-    pts = pts[["model", "mixture", "x", "observable", "measured", "sigma", "predicted", "residual", "z",
+    pts = pts[["model", "mixture", "x", "observable", "measured", "sigma", "predicted", "sigma_predicted", "residual", "z",
                "in_range", "anchored", "flag", "note", "source", "converted_from"]].reset_index(drop=True)
     model_names = list(dict.fromkeys(m.name for m in models))
     return Comparison(pts, {m: metrics_of(pts[pts.model == m]) for m in model_names}, model_names, case.id, outcomes)
@@ -120,14 +124,15 @@ def format_table(c: Comparison) -> str:
     for model in c.models:
         g = c.points[c.points.model == model]
         lines.append(f"model {model}")
-        lines.append(f"  {'mixture':<8} {'observable':<11} {'measured':>16} {'predicted':>10} "
+        lines.append(f"  {'mixture':<8} {'observable':<11} {'measured':>16} {'predicted':>16} "
                      f"{'residual':>9} {'z':>7}  flag")
         for r in g.itertuples():
             s, unit = display(r.observable)
             k = OBSERVABLES[r.observable].decimals
             u = "%" if unit == "%" else ""
             meas = f"{r.measured * s:.{k}f} ± {r.sigma * s:.{k}f}{u}"
-            lines.append(f"  {r.mixture:<8} {r.observable:<11} {meas:>16} {r.predicted * s:>10.{k}f} "
+            pred = f"{r.predicted * s:.{k}f}" + (f" ± {r.sigma_predicted * s:.{k}f}{u}" if r.sigma_predicted > 0 else "")
+            lines.append(f"  {r.mixture:<8} {r.observable:<11} {meas:>16} {pred:>16} "
                          f"{r.residual * s:>+9.{k}f} {r.z:>+7.1f}  {r.flag}")
         for obs, m in c.metrics[model].items():
             unit = "pt" if m["unit"] == "percentage points" else m["unit"]

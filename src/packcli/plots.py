@@ -26,6 +26,10 @@ def comparison_figure(points, observable: str, *, xlabel: str, title: str = ""):
         g = g.sort_values("x")
         mk = MARKERS[i % len(MARKERS)]
         line, = ax.plot(g.x, g.predicted * scale, marker=mk, ls="-", label=model, alpha=0.85)
+        err = g.sigma_predicted if "sigma_predicted" in g else None
+        if err is not None and (err > 0).any():  # a DEM prediction's own error (compare.py)
+            ax.errorbar(g.x, g.predicted * scale, yerr=err * scale, fmt="none", ecolor=line.get_color(),
+                        capsize=2, alpha=0.85)
         out = g[~g.in_range.astype(bool)]
         if len(out):
             ax.plot(out.x, out.predicted * scale, ls="none", marker=mk, mfc="white", mec=line.get_color(),

@@ -29,7 +29,7 @@ class DemResults:
     def predict(self, case):
         from ..dem.experiments import EXPERIMENTS, MEASURED_BY
         from ..dem.models import check_model_name
-        from ..dem.sweep import read_table, sweep_dir
+        from ..dem.sweep import prediction_sem, read_table, sweep_dir
 
         check_model_name(self.model)
         path = sweep_dir(case, self.model, self.resolution) / "results.csv"
@@ -46,7 +46,11 @@ class DemResults:
             # a tap run also measures bulk_pf; prefer the experiment listed first (fill) where both exist
             rows = rows.sort_values("experiment", key=lambda s: s.map(list(EXPERIMENTS).index), kind="stable")
             for r in rows.drop_duplicates("mixture").itertuples():
+                # the prediction's error: its replicates' scatter and its runs' own errors (a
+                # heap's sector scatter, a bed's spread over columns), as diagnose weighs it
+                sigma = prediction_sem(r.sem, getattr(r, "within_sem", None))
                 recs.append(dict(mixture=r.mixture, observable=obs, value=float(r.value), sem=r.sem, n_runs=int(r.n),
+                                 sigma=sigma,
                                  note=f"{int(r.n)} run(s)" + (f", {int(r.n_failed)} failed" if r.n_failed else "")))
         # outcomes that are not numbers: every repose run of a mixture arched over the orifice
         runs_path = path.parent / "runs.csv"
