@@ -176,3 +176,120 @@ def test_taps_compact_a_bed_of_rods(dem_runs):
     ((rods,),) = _runs(dem_runs, "tap", (1.5,), (1,))
     assert rods["tap_pf"] > rods["bulk_pf"] + 0.005
     assert len(set(np.round(rods["compaction_curve"], 6))) > 1
+
+
+# ---------------------------------------------------------------- rods in the coarse tail only
+
+
+def test_coarse_rods_makes_the_coarsest_class_of_the_coarse_powder_rods_and_nothing_else():
+    """The paper case with psd_width's 3 classes per powder: coarse_rods shapes L's coarsest class
+    alone; that class's rods get an atom type of their own (the single spheres, S's and the rest
+    of L's, are integrated as a group of their types, which must not hold a clump's spheres)."""
+    from conftest import PAPER_CASE
+
+    from packcli.case.loader import load_case
+    from packcli.dem.render import render
+    from packcli.dem.setup import build_setup
+
+    case = load_case(PAPER_CASE)
+    s = EFFECTS["psd_width"].apply(case.dem, {"classes_per_powder": 3})
+    spheres_only = build_setup(case, "5:3", "tap", resolution="quick", settings=s)
+    s = EFFECTS["coarse_rods"].apply(s, {"aspect_ratio": 2.0})
+    setup = build_setup(case, "5:3", "tap", resolution="quick", settings=s)
+    rods = [c for c in setup.classes if c.spheres]
+    l_classes = [c for c in setup.classes if c.powder == "L"]
+    assert len(rods) == 1 and rods[0].powder == "L" and rods[0].diameter_m == max(c.diameter_m for c in l_classes)
+    # the same classes as spheres otherwise: sizes and mass fractions untouched
+    assert [(c.diameter_m, c.mass_fraction) for c in setup.classes] == \
+        [(c.diameter_m, c.mass_fraction) for c in spheres_only.classes]
+    # a rod of two spheres of the volume of the sphere it replaces, twice as long as wide
+    (x0, _, _, r), (x1, _, _, _) = rods[0].spheres
+    assert (abs(x1 - x0) + 2 * r) / (2 * r) == pytest.approx(2.0)
+    assert rods[0].volume_weight * 2 * 4 / 3 * math.pi * r**3 == pytest.approx(math.pi / 6 * rods[0].diameter_m**3)
+    types = {(c.powder, bool(c.spheres)): c.atom_type for c in setup.classes}
+    assert types == {("S", False): 1, ("L", False): 2, ("L", True): 3} and setup.wall_type == 4
+    deck = render(setup, "3.8.0").files["in.deck"].decode()
+    assert "group spheres type 1 2\n" in deck and deck.count("particletemplate/multisphere") == 1
+    assert "atom_type 3 volume_limit" in deck and "create_box 4 " in deck
+    # a mixture without L has nothing to shape: psd_width's deck
+    s8 = build_setup(case, "8:0", "tap", resolution="quick", settings=s)
+    assert not any(c.spheres for c in s8.classes)
+
+
+def test_with_one_class_per_powder_coarse_rods_is_shape(dem_case):
+    a = {"aspect_ratio": 2.0}
+    from packcli.dem.setup import build_setup
+
+    one = build_setup(dem_case, "1:1", "tap", resolution="quick", settings=EFFECTS["coarse_rods"].apply(dem_case.dem, a))
+    all_ = build_setup(dem_case, "1:1", "tap", resolution="quick", settings=EFFECTS["shape"].apply(dem_case.dem, a))
+    assert [(c.atom_type, c.spheres, c.volume_weight) for c in one.classes] == \
+        [(c.atom_type, c.spheres, c.volume_weight) for c in all_.classes]
+
+
+def test_two_effects_may_not_shape_one_class(dem_case):
+    from packcli.dem.setup import build_setup
+    from packcli.errors import InputError
+
+    s = EFFECTS["shape"].apply(dem_case.dem, {"aspect_ratio": 1.5})
+    s = EFFECTS["coarse_rods"].apply(s, {"aspect_ratio": 2.0})
+    with pytest.raises(InputError, match=r"shape and coarse_rods both make size class 2 \(L\) a clump"):
+        build_setup(dem_case, "1:1", "tap", resolution="quick", settings=s)
+
+
+@pytest.mark.liggghts
+def test_a_powder_of_spheres_and_rods_pours_into_one_bed_looser_than_spheres_denser_than_rods(tmp_path, liggghts):
+    """Real runs: the test case's coarse powder given a width (2 classes, D10-D90 60-95 um), as
+    spheres, with its coarser class as rods of aspect 2 (coarse_rods) and all of it as rods
+    (shape), three seeds each, poured from one insertion density. Both kinds of particle of the
+    part-rod powder lie in the bed in their share of its volume, and its bed packs between the
+    other two (rods of aspect 2 pack looser than spheres here; measured: 53.1, 50.2, 48.6 %)."""
+    import dataclasses
+    import shutil
+    from concurrent.futures import ThreadPoolExecutor
+
+    from conftest import DEM_CASE
+
+    from packcli.case.loader import load_case
+    from packcli.dem.experiments import read_results
+    from packcli.dem.experiments.base import read_frames, sphere_classes
+    from packcli.dem.profile import Profile
+    from packcli.dem.render import render
+    from packcli.dem.runner import execute
+    from packcli.dem.setup import build_setup
+
+    d = tmp_path / "case"
+    shutil.copytree(DEM_CASE, d)
+    text = (d / "case.toml").read_text()
+    text = text.replace('[powders.L.psd]\nkind = "monodisperse"\ndiameter_um = 75.0',
+                        '[powders.L.psd]\nkind = "d-values"\nbasis = "volume"\nd10_um = 60.0\nd50_um = 75.0\nd90_um = 95.0')
+    (d / "case.toml").write_text(text)
+    case = load_case(d)
+    version = Profile.from_env().version()
+    base = dataclasses.replace(EFFECTS["psd_width"].apply(case.dem, {"classes_per_powder": 2}), insert_volume_fraction=0.2)
+    variants = {"spheres": base, "coarse_rods": EFFECTS["coarse_rods"].apply(base, {"aspect_ratio": 2.0}),
+                "shape": EFFECTS["shape"].apply(base, {"aspect_ratio": 2.0})}
+    jobs = [(name, render(build_setup(case, "0:1", "fill", resolution="quick", seed=seed, settings=s), version))
+            for name, s in variants.items() for seed in (1, 2, 3)]
+    with ThreadPoolExecutor(2) as pool:
+        done = list(pool.map(lambda j: execute(j[1], tmp_path / "runs", timeout_s=600, read_results=read_results), jobs))
+    pf = {}
+    for (name, r), st in zip(jobs, done):
+        assert st.ok, (name, st.status, st.failure, st.message)
+        pf.setdefault(name, []).append(st.result["bulk_pf"])
+    mean = {k: float(np.mean(v)) for k, v in pf.items()}
+    assert mean["spheres"] > mean["coarse_rods"] + 0.005 and mean["coarse_rods"] > mean["shape"] + 0.005, pf
+    r = next(r for name, r in jobs if name == "coarse_rods")
+    assert [bool(c["spheres"] > 1) for c in r.meta["classes"]] == [False, True]
+    frame = read_frames(tmp_path / "runs" / r.run_id, r.meta, "fill.dump")[-1]
+    _, _, z, rad = frame.spheres()
+    cls = sphere_classes(r.meta, rad)
+    top = float(z.max())
+    for k in (0, 1):
+        assert (cls == k).any()
+        assert float(np.median(z[cls == k])) < 0.75 * top  # each kind lies in the bed, not above it
+    # by volume, the two classes are in the bed as in the powder (half each): a clump's volume is
+    # its spheres' sum times its volume weight (the overlap counted once)
+    classes = r.meta["classes"]
+    vol = 4 / 3 * math.pi * rad**3 * np.where(cls == 1, classes[1]["volume_weight"], 1.0)
+    share = float(vol[cls == 1].sum() / vol.sum())
+    assert share == pytest.approx(classes[1]["mass_fraction"] / sum(c["mass_fraction"] for c in classes), abs=0.08)

@@ -148,6 +148,18 @@ def powder_lengths(case, settings: DemSettings | None, mixture: str | None) -> l
     return [c.diameter_m for label in labels for c in particle_classes(case, label, s, 1)]
 
 
+def typed_by_shape(classes: list) -> list:
+    """The classes with LIGGGHTS atom types 1, 2, ... per powder, and per powder and shape where a
+    powder is part spheres and part clumps (an effect shaped some of its classes): the deck
+    integrates the single spheres as a group of their atom types (nve/sphere; a clump's spheres
+    must not be integrated twice), so a clump may not share a type with a sphere. Every particle
+    type has one material: the types differ only in which fix moves them."""
+    kinds: dict = {}
+    for c in classes:
+        kinds.setdefault((c.powder, bool(c.spheres)), len(kinds) + 1)
+    return [replace(c, atom_type=kinds[(c.powder, bool(c.spheres))]) for c in classes]
+
+
 @dataclass
 class RunSetup:
     """Everything a deck template needs, and what the run prints about its scaling."""
@@ -286,10 +298,16 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     s = (settings or case.dem).resolved(res)
     density = case.true_density * 1000.0  # g/cm3 -> kg/m3
     classes = resolution_classes(case, mixture, resolution, settings)
+    shaped_by: dict = {}
     for eff, values in s.effects_on():  # an effect may make a class a clump of spheres
         for i, (spheres, union) in eff.particle_shapes(values, classes, case).items():
+            if i in shaped_by:  # two effects shaping one class: neither may win silently
+                raise InputError(f"{shaped_by[i]} and {eff.name} both make size class {i + 1} ({classes[i].powder}) "
+                                 "a clump of spheres: switch one off", field="effects")
+            shaped_by[i] = eff.name
             sphere_sum = sum(4.0 / 3.0 * math.pi * sp[3] ** 3 for sp in spheres)
             classes[i] = replace(classes[i], spheres=tuple(tuple(sp) for sp in spheres), volume_weight=union / sphere_sum)
+    classes = typed_by_shape(classes)
     clumps = any(c.spheres for c in classes)
     if clumps:  # only a deck that has clumps: an effect changes only what it names (issue #14)
         s = replace(s, insert_volume_fraction=min(s.insert_volume_fraction, CLUMP_INSERT_VOLUME_FRACTION))
@@ -301,7 +319,7 @@ def build_setup(case, mixture: str, experiment: str, *, resolution: str = "defau
     d_mean, m_mean, count_per_volume = _mean_particle(classes, density)
     exp = experiment_named(experiment)
     plate = exp.plate(s)
-    wall_type = len({c.powder for c in classes}) + 1  # after the powder types
+    wall_type = len({c.atom_type for c in classes}) + 1  # after the particle types
     plate_type = wall_type + 1 if plate is not None else 0
     n_types = max(wall_type, plate_type)
     layout = exp.layout(case, s, d_max, density, apparatus_length(case, settings, mixture),

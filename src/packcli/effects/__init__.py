@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from .adhesion_eepa import ADHESION_EEPA
 from .base import Effect, Pair, Parameter
+from .coarse_rods import COARSE_RODS
 from .cohesion import COHESION
 from .particle_friction import PARTICLE_FRICTION
 from .psd_tails import PSD_TAILS
@@ -17,6 +18,6 @@ from .wall import WALL_ADHESION, WALL_FRICTION, WALL_ROLLING_RESISTANCE
 
 EFFECTS: dict[str, Effect] = {e.name: e for e in (COHESION, ADHESION_EEPA, ROLLING_RESISTANCE, WALL_FRICTION,
                                                  WALL_ROLLING_RESISTANCE, WALL_ADHESION, PSD_WIDTH, PSD_TAILS,
-                                                 SHAPE, PARTICLE_FRICTION)}
+                                                 SHAPE, COARSE_RODS, PARTICLE_FRICTION)}
 
 __all__ = ["EFFECTS", "Effect", "Pair", "Parameter"]

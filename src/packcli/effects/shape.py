@@ -59,14 +59,19 @@ def rod_spheres(aspect: float, diameter: float) -> tuple[list, float]:
     return [((i - 0.5 * (n - 1)) * s * r, 0.0, 0.0, r) for i in range(n)], volume
 
 
+def coarsest_powder(case) -> str:
+    """The name of the case's powder with the largest characteristic diameter (D50)."""
+    from ..particles.psd import characteristic_diameter
+
+    return max(case.powders.values(), key=lambda p: characteristic_diameter(p.psd, p.fit)).name
+
+
 class Shape(Effect):
     def is_on(self, values):
         return values["aspect_ratio"] > 1.0
 
     def particle_shapes(self, values, classes, case):
-        from ..particles.psd import characteristic_diameter
-
-        coarse = max(case.powders.values(), key=lambda p: characteristic_diameter(p.psd, p.fit)).name
+        coarse = coarsest_powder(case)
         return {i: rod_spheres(values["aspect_ratio"], c.diameter_m) for i, c in enumerate(classes)
                 if c.powder == coarse}
 
