@@ -27,7 +27,7 @@ from packcli.dem.profile import Profile  # noqa: E402
 from packcli.dem.render import render  # noqa: E402
 from packcli.dem.setup import build_setup  # noqa: E402
 from packcli.effects import EFFECTS  # noqa: E402
-from tables import print_and_write, run_largest_first  # noqa: E402
+from tables import chosen_variants, print_and_write, run_largest_first  # noqa: E402
 
 # variant -> effects added to the case's baseline: the L powder as rods (effects/shape.py: 2
 # spheres up to aspect 2, 3 from 2 to 3) and the particles' friction below the ASSUMED 0.5
@@ -56,10 +56,7 @@ def main():
     ap.add_argument("--work", default=str(Path(tempfile.gettempdir()) / "packcli-pure-bed-seeds"))
     ap.add_argument("--csv", help="write the runs here")
     args = ap.parse_args()
-    chosen = [v.strip() for v in args.variants.split(",") if v.strip()]
-    unknown = [v for v in chosen if v not in VARIANTS]
-    if unknown or not chosen:
-        ap.error(f"--variants: unknown {', '.join(map(repr, unknown)) or '(none given)'}; known: {', '.join(VARIANTS)}")
+    chosen = chosen_variants(ap, args.variants, VARIANTS)
     case = load_case(args.case)
     if args.mixture not in case.mixtures:
         ap.error(f"--mixture: {args.mixture!r} is not a mixture of the case ({', '.join(case.mixtures)})")

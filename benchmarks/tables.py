@@ -31,3 +31,12 @@ def run_largest_first(rendered: list, work, jobs: int, prices: list, timeout_s: 
         done = dict(zip(order, pool.map(
             lambda i: execute(rendered[i], Path(work), timeout_s=timeout_s, read_results=read_results), order)))
     return [done[i] for i in range(len(rendered))]
+
+
+def chosen_variants(ap, text: str, known) -> list:
+    """The comma-separated variant names of ``text``, each one of ``known`` (else ap.error)."""
+    chosen = [v.strip() for v in text.split(",") if v.strip()]
+    unknown = [v for v in chosen if v not in known]
+    if unknown or not chosen:
+        ap.error(f"--variants: unknown {', '.join(map(repr, unknown)) or '(none given)'}; known: {', '.join(known)}")
+    return chosen
