@@ -44,6 +44,7 @@ VARIANTS = {
     "3 cls D10-D90 tap": (3, 0.1, None, "tap"),
     "8 cls D0.5-D99.5 tap": (8, 0.005, None, "tap"),
     "8 cls D0.5-D99.5 friction 0.2 tap": (8, 0.005, 0.2, "tap"),
+    "3 cls D10-D90 friction 0.2 tap": (3, 0.1, 0.2, "tap"),
 }
 
 
