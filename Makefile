@@ -47,14 +47,16 @@ dem: install
 # tails beyond the classes' D10-D90 cut; the contact candidates loosened both pure beds in the first
 # diagnosis, and each probe of the 3-class S bed is 20-25 min); the L powder's shape on top of it
 # (SHAPE_MODEL: psd_width + L as rods of aspect 2.0, the aspect measured on the L-rich beds over
-# seeds, benchmarks/pure_bed_seeds.py; swept on the taps); the contact EFFECT calibrated on the
+# seeds, benchmarks/pure_bed_seeds.py; swept on the taps); the rods only in L's coarsest class
+# (ROD_MODEL: psd_width + coarse_rods 2.0, where the paper saw them; swept on the taps); the contact EFFECT calibrated on the
 # two angles of repose only, as the paper did (calibrate sweeps its Table 2 validation itself); every
 # model's points as docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep
 # first.
 GEOMETRY ?= psd_width
 SHAPE_MODEL ?= baseline_psd_width_shape
+ROD_MODEL ?= baseline_psd_width_coarse_rods
 LOOP_MODELS = --model dem:resolution=$(RESOLUTION) --model dem:resolution=$(RESOLUTION),model=baseline_$(GEOMETRY) \
-  --model dem:resolution=$(RESOLUTION),model=$(SHAPE_MODEL) \
+  --model dem:resolution=$(RESOLUTION),model=$(SHAPE_MODEL) --model dem:resolution=$(RESOLUTION),model=$(ROD_MODEL) \
   --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) --model rcp --model table:edem --model table:desmond
 loop: install
 	packcli sweep $(CASE) $(DEM_OPTS)
@@ -66,6 +68,7 @@ loop: install
 	packcli diagnose $(CASE) --model baseline_$(GEOMETRY) --measurements $(CASE)/subsets/pure_powders_tap.csv \
 	  --candidates $(AGAIN_CANDIDATES) $(DEM_OPTS) -o $(OUT)/diagnose-$(GEOMETRY)
 	packcli sweep $(CASE) --model $(SHAPE_MODEL) --experiments tap $(DEM_OPTS)
+	packcli sweep $(CASE) --model $(ROD_MODEL) --experiments tap $(DEM_OPTS)
 	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
 	packcli compare $(CASE) $(LOOP_MODELS) -o $(OUT)/loop
 	cp $(OUT)/loop/points.csv docs/results/paper-loop.csv
