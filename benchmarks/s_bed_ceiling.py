@@ -86,12 +86,13 @@ def main():
     rows = []
     for (name, seed, setup, _), st in zip(jobs, done):
         r = st.result if st.ok else {}
-        pf = r.get("tap_pf", r.get("bulk_pf"))
+        pf = r.get("tap_pf", r.get("bulk_pf"))  # a pour's PF where the run did not tap
+        rcp = class_rcp(setup)
         rows.append({"variant": name, "seed": seed, "status": st.failure or st.status,
                      "particles": r.get("particles"), "bulk_pf": r.get("bulk_pf"), "tap_pf": r.get("tap_pf"),
                      "tap_pf_last": r.get("tap_pf_last"), "taps": r.get("taps"),
-                     "plateau_reached": r.get("plateau_reached"), "rcp_classes": round(class_rcp(setup), 5),
-                     "minus_rcp_points": None if pf is None else round(100 * (pf - class_rcp(setup)), 2),
+                     "plateau_reached": r.get("plateau_reached"), "rcp_classes": round(rcp, 5),
+                     "minus_rcp_points": None if pf is None else round(100 * (pf - rcp), 2),
                      "wall_time_s": round(st.wall_time_s or 0.0, 1)})
     print_and_write(pd.DataFrame(rows), args.csv, "{:.4f}",
                     f"the S powder (8:0) in a side-periodic cell {args.width:g} S D50s wide; Table 2: 0.7202, "
