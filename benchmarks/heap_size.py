@@ -6,10 +6,19 @@ SD over SEEDS seeds, the rms of the runs' own errors and the median wall time (s
 table). A heap too small for its angle lies flatter than a larger one and scatters more; the
 smallest plate whose mean agrees with the next larger one's is the size to test with.
 
+``--scales F1,F2,..`` instead grows the whole funnel apparatus (orifice, plate, tip and funnel
+heights together) by each factor, so the heap keeps its shape in the apparatus and only its size
+in particle diameters changes: what a cohesive heap's angle does as the heap grows towards the
+laboratory's (a cohesive powder's yield stress counts against its weight, which grows with the
+heap: a friction or rolling angle should not change with size once the heap is large enough).
+``--apparatus mixture`` counts the lengths in the mixture's own D50 (the S heap in S diameters).
+
     python benchmarks/heap_size.py --case tests/data/dem_case \\
         --effects '{"cohesion": {"cohesion_energy_density": 2e4}, "rolling_resistance": {"coefficient": 0.3}}' \\
         [--plates 16,24,32] [--mixtures 1:0,0:1] [--seeds 6] [--jobs 2] [--csv FILE]
         [--repose plate_friction=0.9 --repose plate_rolling_friction=0.9]
+    python benchmarks/heap_size.py --case cases/fe-amorphous-bimodal --mixtures 8:0 --apparatus mixture \
+        --scales 1,2,4 --seeds 4,4,1 [--effects ...]
 """
 
 from __future__ import annotations
@@ -28,8 +37,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from packcli.case.dem_table import REPOSE_KEYS  # noqa: E402
 from packcli.case.loader import load_case  # noqa: E402
+from packcli.dem.experiments.repose import DEFAULTS  # noqa: E402
 from seed_scatter import scatter, with_effects  # noqa: E402
 from tables import print_and_write  # noqa: E402
+
+LENGTHS = ("orifice_diameters", "plate_diameters", "tip_height_diameters", "funnel_height_diameters")
 
 
 def main():
@@ -38,7 +50,9 @@ def main():
     ap.add_argument("--effects", default="{}", help="JSON: effect -> its parameters, added to the case's [dem]")
     ap.add_argument("--plates", default="16,24,32", help="plate diameters, in apparatus lengths")
     ap.add_argument("--mixtures", default="1:0,0:1")
-    ap.add_argument("--seeds", type=int, default=6)
+    ap.add_argument("--seeds", default="6", help="seeds per size: one number, or one per size")
+    ap.add_argument("--scales", help="grow the whole funnel apparatus by these factors (instead of --plates)")
+    ap.add_argument("--apparatus", choices=("case", "mixture"), help="lengths in the case's largest D50 or the mixture's own")
     ap.add_argument("--resolution", default="quick")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=str(Path(tempfile.gettempdir()) / "packcli-heap-size"))
@@ -63,15 +77,30 @@ def main():
         if not lo <= x <= hi:
             ap.error(f"--repose {k}={x:g} is outside {lo:g}..{hi:g}")
     settings = dataclasses.replace(settings, repose={**settings.repose, **extra})
+    if args.apparatus:
+        settings = dataclasses.replace(settings, apparatus=args.apparatus)
+    sizes = [float(x) for x in (args.scales or args.plates).split(",")]
+    seeds = [int(x) for x in args.seeds.split(",")]
+    if len(seeds) == 1:
+        seeds *= len(sizes)
+    if len(seeds) != len(sizes):
+        ap.error(f"--seeds: one number or one per size ({len(sizes)})")
+    key = "scale" if args.scales else "plate_diameters"
     tables = []
-    for plate in (float(x) for x in args.plates.split(",")):
-        s = dataclasses.replace(settings, repose={**settings.repose, "plate_diameters": plate})
-        _, summary = scatter(case, s, ["repose"], args.mixtures.split(","), args.seeds, resolution=args.resolution,
+    for size, n in zip(sizes, seeds):
+        if args.scales:  # every length of the funnel apparatus grows together
+            base = {**DEFAULTS, **settings.repose}
+            repose = {**settings.repose, **{k: size * base[k] for k in LENGTHS}}
+        else:
+            repose = {**settings.repose, "plate_diameters": size}
+        s = dataclasses.replace(settings, repose=repose)
+        _, summary = scatter(case, s, ["repose"], args.mixtures.split(","), n, resolution=args.resolution,
                              jobs=args.jobs, work=args.work)
-        tables.append(summary.assign(plate_diameters=plate))
+        tables.append(summary.assign(**{key: size, "orifice_diameters": repose.get("orifice_diameters", DEFAULTS["orifice_diameters"])}))
     out = pd.concat(tables, ignore_index=True)
-    out = out[["plate_diameters"] + [c for c in out.columns if c != "plate_diameters"]]
-    print_and_write(out, args.csv, "{:.4f}", f"heaps by plate size (effects {args.effects}; [dem.repose] {extra})")
+    out = out[[key, "orifice_diameters"] + [c for c in out.columns if c not in (key, "orifice_diameters")]]
+    print_and_write(out, args.csv, "{:.4f}", f"heaps by {key} (effects {args.effects}; [dem.repose] {extra}; "
+                                             f"apparatus {settings.apparatus})")
 
 
 if __name__ == "__main__":
