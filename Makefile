@@ -9,6 +9,7 @@ CANDIDATES ?= cohesion,adhesion_eepa,rolling_resistance,wall_friction,wall_adhes
 DIAGNOSE_CANDIDATES ?= psd_width,shape,adhesion_eepa,cohesion,rolling_resistance
 EFFECT ?= adhesion_eepa
 AGAIN_CANDIDATES ?= psd_tails
+HEAP_CANDIDATES ?= adhesion_eepa,particle_friction,rolling_resistance
 DEM_OPTS = --resolution $(RESOLUTION) --replicates $(REPLICATES) --jobs $(JOBS)
 
 .PHONY: demo test install install-test liggghts analytic dem loop
@@ -64,6 +65,8 @@ loop: install
 	  -o $(OUT)/loop-baseline
 	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap.csv --candidates $(DIAGNOSE_CANDIDATES) \
 	  $(DEM_OPTS) -o $(OUT)/diagnose-baseline
+	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap_repose.csv --candidates $(HEAP_CANDIDATES) \
+	  $(DEM_OPTS) -o $(OUT)/diagnose-heaps
 	packcli sweep $(CASE) --model baseline_$(GEOMETRY) --experiments tap $(DEM_OPTS)
 	packcli diagnose $(CASE) --model baseline_$(GEOMETRY) --measurements $(CASE)/subsets/pure_powders_tap.csv \
 	  --candidates $(AGAIN_CANDIDATES) $(DEM_OPTS) -o $(OUT)/diagnose-$(GEOMETRY)
