@@ -18,7 +18,7 @@ heap: a friction or rolling angle should not change with size once the heap is l
         [--plates 16,24,32] [--mixtures 1:0,0:1] [--seeds 6] [--jobs 2] [--csv FILE]
         [--repose plate_friction=0.9 --repose plate_rolling_friction=0.9]
     python benchmarks/heap_size.py --case cases/fe-amorphous-bimodal --mixtures 8:0 --apparatus mixture \
-        --scales 1,2,4 --seeds 4,4,1 [--effects ...]
+        --scales 1,2,3 --seeds 4,4,2 [--effects ...]
 """
 
 from __future__ import annotations
@@ -72,10 +72,13 @@ def main():
     unknown = sorted(set(extra) - set(REPOSE_KEYS))
     if unknown:
         ap.error(f"not a [dem.repose] key: {', '.join(unknown)} (one of {', '.join(REPOSE_KEYS)})")
-    for k, x in extra.items():  # the ranges a case file's [dem.repose] is held to
+    def check_range(k, x, option):  # the ranges a case file's [dem.repose] is held to
         lo, hi = REPOSE_KEYS[k]
         if not lo <= x <= hi:
-            ap.error(f"--repose {k}={x:g} is outside {lo:g}..{hi:g}")
+            ap.error(f"{option}: {k}={x:g} is outside {lo:g}..{hi:g}")
+
+    for k, x in extra.items():
+        check_range(k, x, "--repose")
     settings = dataclasses.replace(settings, repose={**settings.repose, **extra})
     if args.apparatus:
         settings = dataclasses.replace(settings, apparatus=args.apparatus)
@@ -91,6 +94,8 @@ def main():
         if args.scales:  # every length of the funnel apparatus grows together
             base = {**DEFAULTS, **settings.repose}
             repose = {**settings.repose, **{k: size * base[k] for k in LENGTHS}}
+            for k in LENGTHS:
+                check_range(k, repose[k], f"--scales {size:g}")
         else:
             repose = {**settings.repose, "plate_diameters": size}
         s = dataclasses.replace(settings, repose=repose)
