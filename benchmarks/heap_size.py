@@ -89,10 +89,10 @@ def main():
     if len(seeds) != len(sizes):
         ap.error(f"--seeds: one number or one per size ({len(sizes)})")
     key = "scale" if args.scales else "plate_diameters"
+    base = {**DEFAULTS, **settings.repose}  # the lengths --scales multiplies
     tables = []
     for size, n in zip(sizes, seeds):
         if args.scales:  # every length of the funnel apparatus grows together
-            base = {**DEFAULTS, **settings.repose}
             repose = {**settings.repose, **{k: size * base[k] for k in LENGTHS}}
             for k in LENGTHS:
                 check_range(k, repose[k], f"--scales {size:g}")
@@ -101,7 +101,7 @@ def main():
         s = dataclasses.replace(settings, repose=repose)
         _, summary = scatter(case, s, ["repose"], args.mixtures.split(","), n, resolution=args.resolution,
                              jobs=args.jobs, work=args.work)
-        tables.append(summary.assign(**{key: size, "orifice_diameters": repose.get("orifice_diameters", DEFAULTS["orifice_diameters"])}))
+        tables.append(summary.assign(**{key: size, "orifice_diameters": {**base, **repose}["orifice_diameters"]}))
     out = pd.concat(tables, ignore_index=True)
     out = out[[key, "orifice_diameters"] + [c for c in out.columns if c not in (key, "orifice_diameters")]]
     print_and_write(out, args.csv, "{:.4f}", f"heaps by {key} (effects {args.effects}; [dem.repose] {extra}; "
