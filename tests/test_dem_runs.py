@@ -75,6 +75,26 @@ def test_repose_angle_rises_with_rolling_friction(dem_runs):
     assert high.result["passed_fraction"] > 0.9
 
 
+def test_the_funnel_empties_at_beverloos_rate_and_more_slowly_as_rolling_friction_rises(dem_runs, dem_case):
+    # the runs of the test above. Beverloo's law W = C rho_b sqrt(g) (D - k d)^(5/2), C ~ 0.58 and
+    # k ~ 1.5 for free-flowing grains (analysis/discharge.py): with rho_b the solid's density at a
+    # loose packing of 0.6 the DEM gives C = 0.53 at rolling 0.3 and 0.45 at 0.6 (measured); the
+    # test holds it within a factor of two of 0.58, and the rolling's dissipation slowing it
+    import math
+
+    from packcli.constants import GRAVITY
+
+    runs = dem_runs.many([("repose", "0:1", dict(effects={"rolling_resistance": {"coefficient": c}}))
+                          for c in (0.3, 0.6)])
+    (_, low), (_, high) = runs
+    assert low.ok and high.ok, (low.failure, low.message, high.failure, high.message)
+    for rendered, st in runs:
+        g, d = rendered.meta["geometry"], rendered.meta["classes"][0]["diameter_m"]
+        beverloo = 0.6 * dem_case.true_density * 1e3 * math.sqrt(GRAVITY) * (g["orifice_diameter_m"] - 1.5 * d) ** 2.5
+        assert 0.29 < st.result["discharge_kg_s"] / beverloo < 1.16, st.result
+    assert high.result["discharge_s"] > 1.1 * low.result["discharge_s"]  # measured: 0.060 s -> 0.071 s
+
+
 def test_the_walls_rolling_friction_is_an_effect_of_its_own_that_holds_the_heap(dem_runs):
     # the same particles on a plate that resists rolling as much as they do stand steeper
     # (measured: 9.9 deg on walls of 0.1, 26 deg on walls of 0.3): what the old rolling probe,

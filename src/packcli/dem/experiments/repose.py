@@ -25,10 +25,11 @@ from pathlib import Path
 import numpy as np
 
 from ...analysis.checks import REPOSE_RANGE, check_inside, check_population, check_value
+from ...analysis.discharge import funnel_discharge
 from ...analysis.repose import angle_of_repose
 from ...constants import GRAVITY
-from ...errors import CalculationFailed
-from ...io.liggghts_dump import inserted_count
+from ...errors import CalculationFailed, ReadError
+from ...io.liggghts_dump import inserted_count, printed_lines
 from .base import (
     Experiment,
     Layout,
@@ -148,6 +149,21 @@ def funnel_stl(setup) -> dict[str, bytes]:
     }
 
 
+def read_discharge(folder: Path, meta: dict, total: int) -> dict:
+    """The funnel's discharge time and rate from the counts the deck printed per chunk; {} for a
+    deck that printed none (clumps: LIGGGHTS refuses count() beside fix multisphere)."""
+    where = str(Path(folder) / "stdout.txt")
+    try:
+        record = [(float(w[0]), float(w[1])) for w in printed_lines(folder, "funnel")]
+    except (ValueError, IndexError):
+        raise ReadError(f"{where}: a 'PACKCLI funnel' line is not a step and a count") from None
+    if not record:
+        return {}
+    steps, counts = zip(*record)
+    return funnel_discharge(steps, counts, total=total, dt=meta["dt"], particle_mass=meta["mean_particle_mass"],
+                            where=where)
+
+
 def read_repose(folder: Path, meta: dict) -> dict:
     g = meta["geometry"]
     where = str(Path(folder) / "heap.dump")
@@ -163,6 +179,7 @@ def read_repose(folder: Path, meta: dict) -> dict:
     passed = 1.0 - in_funnel / total if total else 0.0
     result = {"inserted": total, "in_funnel": in_funnel, "passed_fraction": passed,
               "on_plate": int(np.sum((z <= g["tip_z_m"]) & (z > -0.5 * g["plate_radius_m"])))}
+    result.update(read_discharge(folder, meta, total))
     if passed < NO_FLOW_FRACTION:
         raise NoFlow(f"no flow: the powder arched over the orifice ({100 * passed:.0f} % passed, "
                      f"orifice {g['orifice_diameter_m'] * 1e3:.3g} mm)", result)
