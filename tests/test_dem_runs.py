@@ -76,10 +76,11 @@ def test_repose_angle_rises_with_rolling_friction(dem_runs):
 
 
 def test_the_funnel_empties_at_beverloos_rate_and_more_slowly_as_rolling_friction_rises(dem_runs, dem_case):
-    # the runs of the test above. Beverloo's law W = C rho_b sqrt(g) (D - k d)^(5/2), C ~ 0.58 and
-    # k ~ 1.5 for free-flowing grains (analysis/discharge.py): with rho_b the solid's density at a
-    # loose packing of 0.6 the DEM gives C = 0.53 at rolling 0.3 and 0.45 at 0.6 (measured); the
-    # test holds it within a factor of two of 0.58, and the rolling's dissipation slowing it
+    # the runs of the test above. Beverloo's law W = C rho_b sqrt(g) (D - k d)^(5/2), C = 0.58 and
+    # k = 1.4 for free-flowing grains (Beverloo et al. 1961): on the solid's density (the flow
+    # coefficient, analysis/discharge.py) that is C x the bulk PF, 0.58 x 0.6 = 0.35 at a loose
+    # packing. Measured: 0.31 at rolling 0.3, 0.26 at 0.6; the test holds it within a factor of
+    # two of 0.35, computed here from the rate, and the rolling's dissipation slowing the flow
     import math
 
     from packcli.constants import GRAVITY
@@ -90,8 +91,10 @@ def test_the_funnel_empties_at_beverloos_rate_and_more_slowly_as_rolling_frictio
     assert low.ok and high.ok, (low.failure, low.message, high.failure, high.message)
     for rendered, st in runs:
         g, d = rendered.meta["geometry"], rendered.meta["classes"][0]["diameter_m"]
-        beverloo = 0.6 * dem_case.true_density * 1e3 * math.sqrt(GRAVITY) * (g["orifice_diameter_m"] - 1.5 * d) ** 2.5
-        assert 0.29 < st.result["discharge_kg_s"] / beverloo < 1.16, st.result
+        free_orifice = g["orifice_diameter_m"] - 1.4 * d
+        c = st.result["discharge_kg_s"] / (dem_case.true_density * 1e3 * math.sqrt(GRAVITY) * free_orifice**2.5)
+        assert 0.5 * 0.58 * 0.6 < c < 2 * 0.58 * 0.6, st.result
+        assert st.result["flow_coefficient"] == pytest.approx(c, rel=1e-6)
     assert high.result["discharge_s"] > 1.1 * low.result["discharge_s"]  # measured: 0.060 s -> 0.071 s
 
 

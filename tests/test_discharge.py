@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from packcli.analysis.checks import Unphysical
-from packcli.analysis.discharge import funnel_discharge
+from packcli.analysis.discharge import flow_coefficient, funnel_discharge
 from packcli.errors import ReadError
 
 N, M, DT = 1000, 2e-7, 1e-5  # particles, kg each, s per step
@@ -60,3 +60,11 @@ def test_a_garbled_funnel_line_names_the_file(tmp_path):
     (tmp_path / "stdout.txt").write_text("PACKCLI funnel 100 900\nPACKCLI funnel 200 x\n")
     with pytest.raises(ReadError, match=r"stdout.txt: a 'PACKCLI funnel' line"):
         read_discharge(tmp_path, {"dt": DT, "mean_particle_mass": M}, N)
+
+
+def test_a_flow_at_beverloos_rate_has_his_coefficient_times_the_bulk_packing():
+    # W = C rho_b sqrt(g) (D - 1.4 d)^2.5 with C = 0.58 and rho_b = 0.6 rho_s (Beverloo et al. 1961)
+    rho, D, d = 7000.0, 2.5e-3, 50e-6
+    w = 0.58 * 0.6 * rho * 9.81**0.5 * (D - 1.4 * d) ** 2.5
+    assert flow_coefficient(w, solid_density=rho, orifice_m=D, diameter_m=d) == pytest.approx(0.348, rel=1e-3)
+    assert np.isnan(flow_coefficient(w, solid_density=rho, orifice_m=D, diameter_m=D))  # a particle wide

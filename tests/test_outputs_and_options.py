@@ -46,7 +46,7 @@ def test_outputs_never_replace_an_input_of_the_case(runner, paper, small):
 
 
 @pytest.mark.parametrize("args, msg", [
-    (["--observables", "tap_pf", "--repose-mixtures", "0:1"], "--repose-mixtures: heap mixtures given, but repose_deg"),
+    (["--observables", "tap_pf", "--repose-mixtures", "0:1"], "--repose-mixtures: heap mixtures given, but neither repose_deg nor flow_coefficient"),
     (["--repose-mixtures", "0:1,2:1"], "--repose-mixtures: '2:1' is not a mixture of the case"),
     (["--observables", "bulk_pf,tap_pf,hausner_ratio"], "--observables: hausner_ratio is tap_pf / bulk_pf: synthesise two"),
     (["--noise", "hausner_ratio=-1"], "--noise: noise must be >= 0"),

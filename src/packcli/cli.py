@@ -324,11 +324,13 @@ RESOLUTION = click.Choice(["quick", "default", "fine"])
 @case_argument
 @click.option("--truth", required=True, help="The DEM model that makes the data (CASE/models/NAME.toml).")
 @click.option("--noise", "noise", multiple=True, help="1-sigma noise: a number (packing fractions) or observable=number; "
-              "default 0.005 and repose_deg=1; hausner_ratio's default is the two PFs' noise carried into their ratio.")
+              "default 0.005, repose_deg=1 and flow_coefficient=0.01; hausner_ratio's default is the two PFs' noise carried "
+              "into their ratio.")
 @click.option("--seed", type=click.IntRange(1, 10**6), default=1, show_default=True)
 @click.option("-o", "--out", "out_path", required=True, type=click.Path(dir_okay=False), help="Measurements CSV to write.")
 @click.option("--observables", type=CommaList(), default="tap_pf,bulk_pf,repose_deg", show_default=True,
-              help="Of tap_pf, bulk_pf, hausner_ratio (two of those three at most) and repose_deg.")
+              help="Of tap_pf, bulk_pf, hausner_ratio (two of those three at most), repose_deg and flow_coefficient "
+              "(the funnel's discharge, from the heaps' runs).")
 @click.option("--mixtures", type=CommaList(), default=None,
               help="Comma-separated (default: all; repose where the case measured it).")
 @click.option("--repose-mixtures", type=CommaList(), default=None,
@@ -582,7 +584,7 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
         click.echo(f"{len(res.runs)} runs ({sum(r.cached for r in res.runs)} cached), {len(res.failed)} failed; "
                    f"results in {res.folder}")
         for r in res.results.itertuples():
-            if r.observable in ("bulk_pf", "tap_pf", "repose_deg", "hausner_ratio"):
+            if r.observable in ("bulk_pf", "tap_pf", "repose_deg", "hausner_ratio", "flow_coefficient"):
                 sem = "" if r.sem != r.sem else f" ± {r.sem:.4f}"
                 own = getattr(r, "within_sem", math.nan)
                 own = "" if own != own else f", within-run ± {own:.4f}"

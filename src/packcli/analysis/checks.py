@@ -17,10 +17,14 @@ from ..errors import ReadError
 # a packing fraction is a fraction of space; a Hausner ratio (tap / bulk) below 0.8 would be a bed
 # that tapping loosened by a fifth (the DEM's segregating bimodal beds reach 0.97) and above 2.5
 # one that tapping more than doubled in density (beyond the most cohesive powders); an angle of
-# repose lies strictly between a flat layer and a wall
+# repose lies strictly between a flat layer and a wall;
 PF_RANGE = (0.0, 1.0)
 HAUSNER_RANGE = (0.8, 2.5)
 REPOSE_RANGE = (0.0, 90.0)
+# a funnel's flow coefficient (analysis/discharge.py: ~0.35 for free-flowing grains) above 3
+# would be more than twice what free fall from an arch one orifice wide delivers (~1.2 at an
+# orifice of 8 particles)
+FLOW_COEFFICIENT_RANGE = (0.0, 3.0)
 RADIUS_TOLERANCE = 1e-6  # relative: dumps are written with 9 significant digits
 WALL_TOLERANCE = 0.5  # radii a sphere may press into a wall or floor (Hertz overlaps stay below 0.05)
 

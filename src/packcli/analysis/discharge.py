@@ -10,16 +10,28 @@ k ~ 1.4-1.5 for flat-bottomed orifices; Nedderman 1992, Statics and Kinematics o
 Materials, ch. 10). Rolling resistance and cohesion both slow it, by different amounts than
 they steepen a heap or loosen a bed (benchmarks/pair_twin_valley.py).
 
-Raw counts in, times in seconds out; the run's time step and particle mass come from its
-meta.json (dem/experiments/repose.py)."""
+Raw counts in, times in seconds out (funnel_discharge); the unit-free flow coefficient apart
+(flow_coefficient). The run's time step, particle mass and sizes come from its meta.json
+(dem/experiments/repose.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..constants import GRAVITY
 from .checks import Unphysical
 
 WINDOW = (0.2, 0.8)  # fractions of the charge through the orifice between which the flow is timed
+# Beverloo's law as Beverloo, Leniger & van de Velde (1961) fitted it: C, and k, the particle
+# diameters lost at the orifice's edge (Nedderman 1992 quotes k = 1.4-1.5)
+BEVERLOO_C = 0.58
+BEVERLOO_K = 1.4
+# One run's error of a flow coefficient, relative: a run holds one discharge and no estimator of
+# its own scatter (a heap has its sectors, a bed its columns), so it carries the scatter between
+# seeds, measured: 4.0-5.6 % of the mean over six seeds of each pure powder's funnel on the twins'
+# case, with rolling 0.4 and with cohesion 2e4 + rolling 0.3 (5.1 % pooled, 20 degrees of
+# freedom; benchmarks/seed_scatter.py, docs/results/flow-seed-scatter.csv)
+ONE_RUN_RELATIVE_SD = 0.05
 
 
 def first_crossing(t: np.ndarray, passed: np.ndarray, level: float) -> float:
@@ -52,3 +64,15 @@ def funnel_discharge(steps, in_funnel, *, total: int, dt: float, particle_mass: 
     if not span > 0:
         raise Unphysical(f"{where}: the middle of the charge passed the orifice in no time ({span:g} s)")
     return {"discharge_s": span, "discharge_kg_s": (hi - lo) * total * particle_mass / span}
+
+
+def flow_coefficient(rate_kg_s: float, *, solid_density: float, orifice_m: float, diameter_m: float) -> float:
+    """The mass flow rate as Beverloo's law counts it on the solid's density: W / (rho_s sqrt(g)
+    (D - k d)^(5/2)) = C x the flowing bulk packing fraction (about 0.58 x 0.6 = 0.35 for free-
+    flowing grains). Unit-free, so a laboratory flow rate gives it too, from its own orifice and
+    D50 and the powder's true density — though the DEM's orifice is 6-12 particles wide and the
+    Hall funnel's (2.5 mm) over a hundred, where k d is about one per cent of D rather than a sixth."""
+    free = orifice_m - BEVERLOO_K * diameter_m
+    if not free > 0:
+        return float("nan")  # an orifice under 1.4 particles: Beverloo's law does not apply
+    return float(rate_kg_s / (solid_density * np.sqrt(GRAVITY) * free**2.5))

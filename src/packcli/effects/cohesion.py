@@ -19,7 +19,7 @@ class Cohesion(Effect):
 COHESION = Cohesion(
     name="cohesion",
     description="van der Waals / surface-energy attraction between particles (SJKR)",
-    moves=("bulk_pf", "tap_pf", "repose_deg"),
+    moves=("bulk_pf", "tap_pf", "repose_deg", "flow_coefficient"),
     parameters=(Parameter("cohesion_energy_density", "J/m3", 0.0, 1e6, 5e4,
                           "SJKR cohesion energy density between particles"),),
     fragment="cohesion",

@@ -22,7 +22,7 @@ class RollingResistance(Effect):
 ROLLING_RESISTANCE = RollingResistance(
     name="rolling_resistance",
     description="resistance to rolling between particles (shape, asperities), constant directional torque model",
-    moves=("repose_deg", "bulk_pf", "tap_pf"),
+    moves=("repose_deg", "bulk_pf", "tap_pf", "flow_coefficient"),
     parameters=(Parameter("coefficient", "1", 0.0, 1.0, 0.3, "coefficient of rolling friction"),),
     fragment="rolling_resistance",
     case_keys={"rolling_friction": "coefficient"},

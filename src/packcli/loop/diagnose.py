@@ -597,8 +597,8 @@ def _strength_for(knots, size):
 
 # typical lab errors, to weigh an observable nobody measured yet against the others when naming the
 # measurement that would separate two effects (ASSUMED: tap and bulk densities repeat to ~1 %,
-# angles of repose to ~1 deg)
-TYPICAL_SIGMA = {"bulk_pf": 0.006, "tap_pf": 0.006, "hausner_ratio": 0.015, "repose_deg": 1.0}
+# angles of repose to ~1 deg, a funnel's flow rate to ~3 %, 0.01 of a flow coefficient near 0.35)
+TYPICAL_SIGMA = {"bulk_pf": 0.006, "tap_pf": 0.006, "hausner_ratio": 0.015, "repose_deg": 1.0, "flow_coefficient": 0.01}
 
 
 @dataclass
@@ -700,7 +700,8 @@ def _separating_measurement(top, second, responses, given: Given) -> str:
     _, m, o, v1, v2 = best
     k, unit = display(o)
     names = {"hausner_ratio": "the Hausner ratio (bulk and tap density)", "repose_deg": "the angle of repose",
-             "bulk_pf": "the bulk (poured) density", "tap_pf": "the tap density"}
+             "bulk_pf": "the bulk (poured) density", "tap_pf": "the tap density",
+             "flow_coefficient": "the funnel's flow rate (as its flow coefficient)"}
     return (f"measuring {names.get(o, o)} of {m} would: {top['effect']} predicts {k * v1:.3g}, "
             f"{second['effect']} {k * v2:.3g} {unit}".rstrip()
             + f", so it must be known to better than ±{k * abs(v1 - v2) / 4:.2g} {unit}".rstrip()

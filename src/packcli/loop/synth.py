@@ -28,14 +28,15 @@ from ..errors import CalculationFailed, InputError
 from ..fileio import write_text
 
 TRUTH_SEED_OFFSET = 1000
-SYNTHESISED = ("bulk_pf", "tap_pf", "hausner_ratio", "repose_deg")  # the measured observables synth can make
+SYNTHESISED = ("bulk_pf", "tap_pf", "hausner_ratio", "repose_deg", "flow_coefficient")  # what synth can make
 
 
 def parse_noise(items) -> dict[str, float]:
-    """``0.005`` (packing fractions) and/or ``repose_deg=1.0``, ``hausner_ratio=0.01``; repose
-    defaults to 1 deg. The Hausner ratio's noise defaults to NaN: the two PFs' noise carried into
-    their ratio at each point (hausner_noise)."""
-    out = {"bulk_pf": 0.005, "tap_pf": 0.005, "hausner_ratio": math.nan, "repose_deg": 1.0}
+    """``0.005`` (packing fractions) and/or ``repose_deg=1.0``, ``hausner_ratio=0.01``,
+    ``flow_coefficient=0.01``; repose defaults to 1 deg, the flow coefficient to 0.01 (ASSUMED:
+    a funnel's flow rate repeats to ~3 %, of a coefficient near 0.35). The Hausner ratio's noise
+    defaults to NaN: the two PFs' noise carried into their ratio at each point (hausner_noise)."""
+    out = {"bulk_pf": 0.005, "tap_pf": 0.005, "hausner_ratio": math.nan, "repose_deg": 1.0, "flow_coefficient": 0.01}
     for it in items or []:
         key, eq, val = str(it).partition("=")
         try:
@@ -77,8 +78,10 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
             raise InputError(f"synth makes {', '.join(SYNTHESISED)}, not {o!r}", field="--observables")
     if {"bulk_pf", "tap_pf", "hausner_ratio"} <= set(observables):
         raise InputError("hausner_ratio is tap_pf / bulk_pf: synthesise two of the three", field="--observables")
-    if repose_mixtures is not None and "repose_deg" not in observables:
-        raise InputError("heap mixtures given, but repose_deg is not among --observables", field="--repose-mixtures")
+    heap = MEASURED_BY["repose_deg"]
+    if repose_mixtures is not None and not any(MEASURED_BY[o] == heap for o in observables):
+        raise InputError("heap mixtures given, but neither repose_deg nor flow_coefficient is among --observables",
+                         field="--repose-mixtures")
     for mix in repose_mixtures or []:  # before any run: the second sweep would find it after the first
         if mix not in case.mixtures:
             raise InputError(f"{mix!r} is not a mixture of the case ({', '.join(case.mixtures)})",
@@ -88,8 +91,7 @@ def synthesise(case, truth: str, *, noise: dict, seed: int, observables=("tap_pf
     # one sweep per set of mixtures: the heaps' own where they are given
     groups = [(experiments, mixtures)]
     if repose_mixtures is not None:
-        groups = [([e for e in experiments if e != MEASURED_BY["repose_deg"]], mixtures),
-                  ([MEASURED_BY["repose_deg"]], repose_mixtures)]
+        groups = [([e for e in experiments if e != heap], mixtures), ([heap], repose_mixtures)]
     # both sets in one queue, the dearest run first: the beds' sweep no longer waits for its
     # slowest bed before the heaps start
     sweeps = run_queue(case, [(m.settings, f"truth-{m.name}", exps, mixes) for exps, mixes in groups if exps],

@@ -39,7 +39,7 @@ class DemResults:
         df = read_table(path)
         want = {"bulk_pf": "bulk_core_pf" if self.pf == "core" else "bulk_pf",
                 "tap_pf": "tap_core_pf" if self.pf == "core" else "tap_pf", "repose_deg": "repose_deg",
-                "hausner_ratio": "hausner_ratio"}
+                "hausner_ratio": "hausner_ratio", "flow_coefficient": "flow_coefficient"}
         recs = []
         for obs, col in want.items():
             rows = df[(df.observable == col) & df.value.notna()]

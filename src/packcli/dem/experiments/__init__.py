@@ -16,7 +16,8 @@ from .tap import TAP
 
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (FILL, TAP, REPOSE)}
 
-MEASURED_BY = {"bulk_pf": TAP.name, "tap_pf": TAP.name, "hausner_ratio": TAP.name, "repose_deg": REPOSE.name}
+MEASURED_BY = {"bulk_pf": TAP.name, "tap_pf": TAP.name, "hausner_ratio": TAP.name, "repose_deg": REPOSE.name,
+               "flow_coefficient": REPOSE.name}
 
 
 def experiment(name: str, field: str = "--experiment") -> Experiment:

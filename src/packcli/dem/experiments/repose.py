@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ...analysis.checks import REPOSE_RANGE, check_inside, check_population, check_value
-from ...analysis.discharge import funnel_discharge
+from ...analysis.checks import FLOW_COEFFICIENT_RANGE, REPOSE_RANGE, check_inside, check_population, check_value
+from ...analysis.discharge import BEVERLOO_C, BEVERLOO_K, ONE_RUN_RELATIVE_SD, flow_coefficient, funnel_discharge
 from ...analysis.repose import angle_of_repose
 from ...constants import GRAVITY
 from ...errors import CalculationFailed, ReadError
@@ -101,10 +101,9 @@ def funnel_layout(case, s, d_max, density, apparatus) -> Layout:
                     solid_volume_m3=v_solid, solid_mass_kg=v_solid * density)
     v_max = math.sqrt(2 * GRAVITY * (z_ins + h_ins))
     # time to pour: the fall plus the discharge time from Beverloo's law,
-    # W = C rho_b sqrt(g) (D - k d)^2.5 with C = 0.58, k = 1.4 (Beverloo et al., Chem. Eng. Sci. 15,
-    # 260 (1961)); the settle cap is three times that
+    # W = C rho_b sqrt(g) (D - k d)^2.5 (analysis/discharge.py); the settle cap is three times that
     rho_b = 0.6 * density
-    w = 0.58 * rho_b * math.sqrt(GRAVITY) * max(2 * r_o - 1.4 * d_max, 0.5 * d_max) ** 2.5
+    w = BEVERLOO_C * rho_b * math.sqrt(GRAVITY) * max(2 * r_o - BEVERLOO_K * d_max, 0.5 * d_max) ** 2.5
     fall_time = math.sqrt(2 * (z_ins + h_ins) / GRAVITY) + geometry["solid_mass_kg"] / w
     return Layout(geometry, {"no_flow_fraction": NO_FLOW_FRACTION}, v_max, v_solid, fall_time)
 
@@ -150,8 +149,9 @@ def funnel_stl(setup) -> dict[str, bytes]:
 
 
 def read_discharge(folder: Path, meta: dict, total: int) -> dict:
-    """The funnel's discharge time and rate from the counts the deck printed per chunk; {} for a
-    deck that printed none (clumps: LIGGGHTS refuses count() beside fix multisphere)."""
+    """The funnel's discharge time, rate and flow coefficient from the counts the deck printed per
+    chunk; {} for a deck that printed none (clumps: LIGGGHTS refuses count() beside fix
+    multisphere) or a funnel that never let most of its charge through."""
     where = str(Path(folder) / "stdout.txt")
     try:
         record = [(float(w[0]), float(w[1])) for w in printed_lines(folder, "funnel")]
@@ -160,8 +160,17 @@ def read_discharge(folder: Path, meta: dict, total: int) -> dict:
     if not record:
         return {}
     steps, counts = zip(*record)
-    return funnel_discharge(steps, counts, total=total, dt=meta["dt"], particle_mass=meta["mean_particle_mass"],
-                            where=where)
+    out = funnel_discharge(steps, counts, total=total, dt=meta["dt"], particle_mass=meta["mean_particle_mass"],
+                           where=where)
+    if out:
+        g = meta["geometry"]
+        # Beverloo's d: the mass-weighted mean diameter of the charge
+        d = sum(c["mass_fraction"] * c["diameter_m"] for c in meta["classes"])
+        c = flow_coefficient(out["discharge_kg_s"], solid_density=g["solid_mass_kg"] / g["solid_volume_m3"],
+                             orifice_m=g["orifice_diameter_m"], diameter_m=d)
+        if c == c:
+            out["flow_coefficient"] = check_value("flow coefficient", c, *FLOW_COEFFICIENT_RANGE, where)
+    return out
 
 
 def read_repose(folder: Path, meta: dict) -> dict:
@@ -220,19 +229,22 @@ class Repose(Experiment):
         return (settings.repose or {}).get("settle_ke_ratio", HEAP_KE_FACTOR * settings.settle_ke_ratio)
 
     def default_mixtures(self, case):
-        """Where an angle was measured (the pure powders in the paper): a fines-rich funnel is the
-        dearest run there is."""
+        """Where an angle or a flow was measured (the pure powders' angles in the paper): a
+        fines-rich funnel is the dearest run there is."""
         m = case.measurements
-        labs = set(m[m.observable == "repose_deg"].mixture) if len(m) else set()
+        labs = set(m[m.observable.isin(self.observables)].mixture) if len(m) else set()
         return [lab for lab in case.mixtures if lab in labs] or list(case.mixtures)
 
     def read_results(self, folder, meta):
         return read_repose(folder, meta)
 
     def within_run_se(self, result):
-        # the SE of the mean over the heap's fitted sectors (analysis/repose.py)
-        return {"repose_deg": result.get("repose_sem")}
+        # the SE of the mean over the heap's fitted sectors (analysis/repose.py); a discharge has
+        # no estimator of its own and carries the scatter between seeds (analysis/discharge.py)
+        flow = result.get("flow_coefficient")
+        return {"repose_deg": result.get("repose_sem"),
+                "flow_coefficient": None if flow is None else ONE_RUN_RELATIVE_SD * flow}
 
 
-REPOSE = Repose(name="repose", template="repose_funnel.lmp.j2", observables=("repose_deg",),
-                result_columns=("repose_deg",), lost_atoms="ignore", geometry_keys=REPOSE_GEOMETRY)
+REPOSE = Repose(name="repose", template="repose_funnel.lmp.j2", observables=("repose_deg", "flow_coefficient"),
+                result_columns=("repose_deg", "flow_coefficient"), lost_atoms="ignore", geometry_keys=REPOSE_GEOMETRY)
