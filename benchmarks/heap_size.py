@@ -35,10 +35,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from packcli.case.dem_table import REPOSE_KEYS  # noqa: E402
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.dem.experiments.repose import DEFAULTS  # noqa: E402
-from seed_scatter import scatter, with_effects  # noqa: E402
+from seed_scatter import repose_range_check, scatter, with_effects, with_repose  # noqa: E402
 from tables import print_and_write  # noqa: E402
 
 LENGTHS = ("orifice_diameters", "plate_diameters", "tip_height_diameters", "funnel_height_diameters")
@@ -62,24 +61,8 @@ def main():
     args = ap.parse_args()
     case = load_case(args.case)
     settings = with_effects(case.dem, args.effects)
-    extra = {}
-    for item in args.repose:
-        k, _, v = item.partition("=")
-        try:
-            extra[k] = float(v)
-        except ValueError:
-            ap.error(f"--repose {item!r}: KEY=NUMBER")
-    unknown = sorted(set(extra) - set(REPOSE_KEYS))
-    if unknown:
-        ap.error(f"not a [dem.repose] key: {', '.join(unknown)} (one of {', '.join(REPOSE_KEYS)})")
-    def check_range(k, x, option):  # the ranges a case file's [dem.repose] is held to
-        lo, hi = REPOSE_KEYS[k]
-        if not lo <= x <= hi:
-            ap.error(f"{option}: {k}={x:g} is outside {lo:g}..{hi:g}")
-
-    for k, x in extra.items():
-        check_range(k, x, "--repose")
-    settings = dataclasses.replace(settings, repose={**settings.repose, **extra})
+    settings = with_repose(ap, settings, args.repose)
+    check_range = repose_range_check(ap)
     if args.apparatus:
         settings = dataclasses.replace(settings, apparatus=args.apparatus)
     sizes = [float(x) for x in (args.scales or args.plates).split(",")]
@@ -104,7 +87,7 @@ def main():
         tables.append(summary.assign(**{key: size, "orifice_diameters": {**base, **repose}["orifice_diameters"]}))
     out = pd.concat(tables, ignore_index=True)
     out = out[[key, "orifice_diameters"] + [c for c in out.columns if c not in (key, "orifice_diameters")]]
-    print_and_write(out, args.csv, "{:.4f}", f"heaps by {key} (effects {args.effects}; [dem.repose] {extra}; "
+    print_and_write(out, args.csv, "{:.4f}", f"heaps by {key} (effects {args.effects}; [dem.repose] {', '.join(args.repose) or 'the case'}'s; "
                                              f"apparatus {settings.apparatus})")
 
 

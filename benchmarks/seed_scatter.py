@@ -12,11 +12,13 @@ version 3). Cached under --work (a run cached by an older analysis is read again
     python benchmarks/seed_scatter.py --case tests/data/dem_case \\
         --effects '{"cohesion": {"cohesion_energy_density": 2e4}, "rolling_resistance": {"coefficient": 0.3}}' \\
         [--experiments tap,repose] [--mixtures 1:0,1:1,0:1] [--seeds 6] [--jobs 2] [--csv FILE]
+        [--repose plate_diameters=24]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -29,6 +31,7 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from packcli.case.dem_table import REPOSE_KEYS  # noqa: E402
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.dem.cost import forecast, probe  # noqa: E402
 from packcli.dem.experiments import EXPERIMENTS, MEASURED_BY  # noqa: E402
@@ -96,6 +99,34 @@ def with_effects(settings, effects_json: str):
     return settings
 
 
+def repose_range_check(ap):
+    """check(key, value, option): the ranges a case file's [dem.repose] is held to, else ap.error."""
+    def check(k, x, option):
+        lo, hi = REPOSE_KEYS[k]
+        if not lo <= x <= hi:
+            ap.error(f"{option}: {k}={x:g} is outside {lo:g}..{hi:g}")
+    return check
+
+
+def with_repose(ap, settings, items):
+    """``settings`` with the --repose KEY=NUMBER ``items`` in its [dem.repose], each checked as a
+    case file's would be (ap.error otherwise)."""
+    extra = {}
+    for item in items:
+        k, _, v = item.partition("=")
+        try:
+            extra[k] = float(v)
+        except ValueError:
+            ap.error(f"--repose {item!r}: KEY=NUMBER")
+    unknown = sorted(set(extra) - set(REPOSE_KEYS))
+    if unknown:
+        ap.error(f"not a [dem.repose] key: {', '.join(unknown)} (one of {', '.join(REPOSE_KEYS)})")
+    check = repose_range_check(ap)
+    for k, x in extra.items():
+        check(k, x, "--repose")
+    return dataclasses.replace(settings, repose={**settings.repose, **extra}) if extra else settings
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--case", default=str(ROOT / "tests" / "data" / "dem_case"))
@@ -107,10 +138,13 @@ def main():
     ap.add_argument("--resolution", default="quick")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=str(Path(tempfile.gettempdir()) / "packcli-seed-scatter"))
+    ap.add_argument("--repose", action="append", default=[], metavar="KEY=VALUE",
+                    help="another [dem.repose] number (plate_diameters=24, ...)")
     ap.add_argument("--csv", help="write the summary here")
     args = ap.parse_args()
     case = load_case(args.case)
-    df, summary = scatter(case, with_effects(case.dem, args.effects), args.experiments.split(","),
+    settings = with_repose(ap, with_effects(case.dem, args.effects), args.repose)
+    df, summary = scatter(case, settings, args.experiments.split(","),
                           args.mixtures.split(","), args.seeds, first_seed=args.first_seed,
                           resolution=args.resolution, jobs=args.jobs, work=args.work)
     print_and_write(df, None, "{:.4f}", f"runs (effects {args.effects})")

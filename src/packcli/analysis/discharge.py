@@ -30,7 +30,7 @@ BEVERLOO_K = 1.4
 # its own scatter (a heap has its sectors, a bed its columns), so it carries the scatter between
 # seeds, measured: 4.0-5.6 % of the mean over six seeds of each pure powder's funnel on the twins'
 # case, with rolling 0.4 and with cohesion 2e4 + rolling 0.3 (5.1 % pooled, 20 degrees of
-# freedom; benchmarks/seed_scatter.py, docs/results/flow-seed-scatter.csv)
+# freedom; benchmarks/seed_scatter.py, docs/results/flow-seed-scatter-*.csv)
 ONE_RUN_RELATIVE_SD = 0.05
 
 
