@@ -104,11 +104,15 @@ def test_two_hidden_effects_are_not_claimed_where_the_data_cannot_tell_them_from
     cohesion alone is best in 4 of 5 draws of truth and noise with it, 5 of 5 without
     (benchmarks/pair_twin_draws.py, docs/results/pair-twin-draws.csv). What must hold is that
     diagnose says so: the two named as inseparable, the pair not claimed, most of the misfit
-    explained."""
+    explained — and names the measurement its runs predict that would tell them apart: the
+    funnels' discharge, which the heaps' runs time and nobody measured here (measured when
+    written: the 1:0 funnel's flow coefficient, 0.80 under cohesion alone, 0.69 under rolling
+    alone, each at its fitted strength)."""
     d = diagnosis(twin_case, "pair")
     assert d["verdict"] == "ambiguous", d["sentence"]
     named = d["sentence"].split(" explain the misfit alike")[0]
     assert "cohesion" in named and "rolling_resistance" in named and "cannot separate" in d["sentence"]
+    assert "measuring the funnel's flow rate (as its flow coefficient) of" in d["sentence"], d["sentence"]
     best = d["combinations"][0]
     assert set(best["effects"]) & {"cohesion", "rolling_resistance"} and best["explained"] > 0.8, best
     pair = next(c for c in d["combinations"] if sorted(c["effects"]) == ["cohesion", "rolling_resistance"])
