@@ -9,9 +9,12 @@ is from the truth's, and the evaluations spent. With --grid C:R,... instead, no 
 each set at those strengths (cohesion J/m3 : rolling), the landscape the fit walks. The truth's
 and the evaluations' runs are cached under --work (the case's results folder): a rerun prints.
 
+--measured names what synth makes (by default the tap and bulk PFs, the heaps' angles and flows):
+its noise is drawn in order, so another set is another draw of the noise on the same truth runs.
+
     python benchmarks/pair_twin_joint.py [--replicates 4] [--on bulk_pf,repose_deg --on
         bulk_pf,repose_deg,flow_coefficient] [--max-evals 10] [--grid 2e4:0.3,1e4:0.45]
-        [--jobs 2] [--work DIR] [--csv FILE]
+        [--measured tap_pf,bulk_pf,repose_deg] [--jobs 2] [--work DIR] [--csv FILE]
 """
 
 from __future__ import annotations
@@ -68,6 +71,7 @@ def main():
     ap.add_argument("--max-evals", type=int, default=10)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work", default=str(Path(tempfile.gettempdir()) / "packcli-pair-twin-joint"))
+    ap.add_argument("--measured", default=",".join(MEASURED), help="what synth makes, comma-separated")
     ap.add_argument("--grid", help="C:R,...: chi^2 at these strengths instead of a fit")
     ap.add_argument("--csv", help="write the table here")
     args = ap.parse_args()
@@ -77,17 +81,21 @@ def main():
         ap.error(f"--grid {args.grid!r}: cohesion:rolling pairs, comma-separated")
     if any(len(g) != 2 for g in grid):
         ap.error(f"--grid {args.grid!r}: cohesion:rolling pairs, comma-separated")
+    measured = args.measured.split(",")
+    if not set(measured) <= set(MEASURED):
+        ap.error(f"--measured {args.measured}: of {', '.join(MEASURED)}")
     sets = args.on or ["bulk_pf,repose_deg", "bulk_pf,repose_deg,flow_coefficient"]
     for s in sets:
-        unknown = [o for o in s.split(",") if o not in MEASURED]
+        unknown = [o for o in s.split(",") if o not in measured]
         if unknown:
-            ap.error(f"--on {s}: not synthesised here: {', '.join(unknown)} (of {', '.join(MEASURED)})")
+            ap.error(f"--on {s}: not synthesised here: {', '.join(unknown)} (of {', '.join(measured)})")
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     case_dir = twin_case(work)
-    data = case_dir / f"synth_pair_s{args.seed}_r{args.replicates}.csv"
+    tag = "" if measured == list(MEASURED) else "_" + "-".join(measured)
+    data = case_dir / f"synth_pair_s{args.seed}_r{args.replicates}{tag}.csv"
     if not data.exists():
-        run_synth(case_dir, "truth_pair", data, seed=args.seed, observables=MEASURED, mixtures=["1:0", "1:1", "0:1"],
+        run_synth(case_dir, "truth_pair", data, seed=args.seed, observables=measured, mixtures=["1:0", "1:1", "0:1"],
                   repose_mixtures=["1:0", "0:1"], jobs=args.jobs, replicates=args.replicates)
     case = load_case(case_dir, [data])
     if grid:

@@ -29,7 +29,8 @@ OBSERVABLES = {
         Observable("repose_deg", "deg", "angle of repose", 1.0, "deg", False, 0.0, 90.0),
         # the range a run's ratio is held to (analysis/checks.py HAUSNER_RANGE)
         Observable("hausner_ratio", "1", "Hausner ratio (tapped over bulk density)", 1.0, "", False, 0.8, 2.5, 3),
-        # the funnel's mass flow rate as Beverloo's coefficient on the solid density (analysis/discharge.py)
+        # the funnel's mass flow rate as Beverloo's coefficient on the solid density (analysis/discharge.py);
+        # the range a run's coefficient is held to (analysis/checks.py FLOW_COEFFICIENT_RANGE)
         Observable("flow_coefficient", "1", "funnel discharge rate W / (rho_true sqrt(g) (D - 1.4 d)^2.5)", 1.0, "",
                    False, 0.0, 3.0, 3),
     )

@@ -17,7 +17,7 @@ from ..errors import ReadError
 # a packing fraction is a fraction of space; a Hausner ratio (tap / bulk) below 0.8 would be a bed
 # that tapping loosened by a fifth (the DEM's segregating bimodal beds reach 0.97) and above 2.5
 # one that tapping more than doubled in density (beyond the most cohesive powders); an angle of
-# repose lies strictly between a flat layer and a wall;
+# repose lies strictly between a flat layer and a wall
 PF_RANGE = (0.0, 1.0)
 HAUSNER_RANGE = (0.8, 2.5)
 REPOSE_RANGE = (0.0, 90.0)

@@ -7,8 +7,8 @@ still falling into the funnel, after it the last particles trickle from the cone
 only the middle is the steady discharge that Beverloo's law describes, W = C rho_b sqrt(g)
 (D - k d)^(5/2) (Beverloo, Leniger & van de Velde 1961, Chem. Eng. Sci. 15, 260: C ~ 0.58,
 k ~ 1.4-1.5 for flat-bottomed orifices; Nedderman 1992, Statics and Kinematics of Granular
-Materials, ch. 10). Rolling resistance and cohesion both slow it, by different amounts than
-they steepen a heap or loosen a bed (benchmarks/pair_twin_valley.py).
+Materials, ch. 10). Rolling resistance and cohesion both slow it, by other amounts than they
+steepen a heap or loosen a bed (README, the pair twin; benchmarks/pair_twin_joint.py).
 
 Raw counts in, times in seconds out (funnel_discharge); the unit-free flow coefficient apart
 (flow_coefficient). The run's time step, particle mass and sizes come from its meta.json
@@ -69,9 +69,9 @@ def funnel_discharge(steps, in_funnel, *, total: int, dt: float, particle_mass: 
 def flow_coefficient(rate_kg_s: float, *, solid_density: float, orifice_m: float, diameter_m: float) -> float:
     """The mass flow rate as Beverloo's law counts it on the solid's density: W / (rho_s sqrt(g)
     (D - k d)^(5/2)) = C x the flowing bulk packing fraction (about 0.58 x 0.6 = 0.35 for free-
-    flowing grains). Unit-free, so a laboratory flow rate gives it too, from its own orifice and
-    D50 and the powder's true density — though the DEM's orifice is 6-12 particles wide and the
-    Hall funnel's (2.5 mm) over a hundred, where k d is about one per cent of D rather than a sixth."""
+    flowing grains). Unit-free, so a laboratory discharge timed in the same fixed-funnel test gives
+    it too, from its own orifice, D50 and true density — though the DEM's orifice is 6-12 particles
+    wide and the paper's (2.5 mm) over a hundred: k d is a sixth of D here, about one per cent there."""
     free = orifice_m - BEVERLOO_K * diameter_m
     if not free > 0:
         return float("nan")  # an orifice under 1.4 particles: Beverloo's law does not apply
