@@ -4,7 +4,8 @@ of the charge takes to pass, and the mass flow rate over that window.
 
 The window is the charge from 20 % to 80 % through the orifice: before it the poured cloud is
 still falling into the funnel, after it the last particles trickle from the cone's wall, so
-only the middle is the steady discharge that Beverloo's law describes, W = C rho_b sqrt(g)
+the middle is the nearest to the steady discharge that Beverloo's law describes (in a large
+pour the falling cloud's jet still drives it: docs/dem.md, The funnel's discharge), W = C rho_b sqrt(g)
 (D - k d)^(5/2) (Beverloo, Leniger & van de Velde 1961, Chem. Eng. Sci. 15, 260: C ~ 0.58,
 k ~ 1.4-1.5 for flat-bottomed orifices; Nedderman 1992, Statics and Kinematics of Granular
 Materials, ch. 10). Rolling resistance and cohesion both slow it, by other amounts than they
