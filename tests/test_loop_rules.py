@@ -460,6 +460,44 @@ def test_a_joint_fit_that_misses_its_points_says_so_and_widens_its_uncertainties
     assert fits["off"].fitted[0].sigma > 2 * fits["clean"].fitted[0].sigma
 
 
+def test_the_joint_fit_finds_both_effects_when_every_sweep_scatters(case, monkeypatch):
+    # the first test's responses, each sweep's every point drawn afresh about them with 0.75 (beds)
+    # and 1.5 (heaps) of the measurement's sigma, as a DEM sweep scatters (benchmarks/
+    # joint_fit_noise.py): the fit must not be steered by single sweeps' luck. Issue #14's bar,
+    # both strengths within 30 %, on at least 5 of 6 draws of the runs' noise; and each within three
+    # of its stated errors (the errors hold the runs' scatter)
+    def predict_at(m, k, mu):
+        w = WEIGHT[m]
+        return 0.62 - 0.05 * w * (k / 5e4) ** 0.7 - 0.01 * mu, 15.0 + 25.0 * (1.2 - w) * mu**0.8 + 3.0 * w * (k / 5e4)
+
+    _joint_case(case, predict_at, monkeypatch)  # the measurements, made by the responses at TRUE
+    found, z = 0, []
+    for draw in range(6):
+        def sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s, draw=draw):
+            k, mu = _strengths(settings)
+            rng = np.random.default_rng([draw, int(k), int(round(mu * 1e9))])
+            pred = {}
+            for exp, mixtures in plan.items():
+                for m in mixtures:
+                    bulk, heap = predict_at(m, k, mu)
+                    if exp == "repose":
+                        pred[(m, "repose_deg")] = (heap + rng.normal(0, 1.5), 1.5)
+                    else:
+                        pred[(m, "bulk_pf")] = (bulk + rng.normal(0, 0.003), 0.003)
+                        pred[(m, "tap_pf")] = (bulk + 0.03 + rng.normal(0, 0.003), 0.003)
+            return pred, _Res()
+
+        monkeypatch.setattr(cal_mod, "predict", sweep)
+        c = cal_mod.calibrate(load_case(case.root), "baseline", ["cohesion", "rolling_resistance"],
+                              ["bulk_pf", "repose_deg"], max_evals=20)
+        got = {f.effect: f for f in c.fitted}
+        off = [got[e].value / TRUE[e] - 1 for e in TRUE]
+        found += all(abs(o) < 0.3 for o in off)
+        z += [(got[e].value - TRUE[e]) / got[e].sigma for e in TRUE]
+    assert found >= 5, (found, z)
+    assert max(abs(v) for v in z) < 3, z
+
+
 
 @pytest.mark.parametrize("shape", ["sqrt", "linear"])
 def test_diagnose_checks_a_response_at_a_second_strength(case, stand_in_runs, shape):

@@ -8,15 +8,22 @@ uncertainties (not the evaluation's own replicate scatter, which would reward no
 uncertainty is where a parabola through the evaluations near the minimum rises by one (Delta
 chi^2 = 1), so it holds the measurement error, not the DEM's replicate noise.
 
-Several effects (issue #14): bounded nonlinear least squares in log space (scipy's
-``least_squares``, trust-region reflective) on the same weighted residuals, its Jacobian by
-forward differences of JACOBIAN_STEP decades — a step small enough to stay linear and large
-enough that the response stands above one run's scatter (a few per cent of an angle is lost in
-a heap's sector noise). Each parameter's uncertainty and their correlation come from the
-Gauss-Newton covariance (J^T J)^-1 at the solution, the points weighted by their measurement's
-and the runs' own errors together and scaled by chi^2 per degree of freedom where that is above
-one (_fit_jointly); a pair the calibration observables cannot tell apart shows as a correlation
-near +-1, not as two sharp values.
+Several effects (issue #14): bounded least squares in log space on the same weighted residuals,
+on a response surface through all the sweeps run (a plane, then a quadratic, weighted towards
+the current point; Surface) rather than on single sweeps, each next sweep where the surface has
+its lowest chi^2 within a trust region (fit_jointly). A DEM sweep scatters: scipy's
+least_squares on forward differences of single sweeps took and refused its steps by that
+scatter and answered with the luckiest sweep; on tests/test_loop_rules.py's noisy stand-in (a
+heap's run scatter 1.5 of its measurement's sigma) it found two strengths within 30 % on 4 of 24
+draws, the surface on 23 at the same 20 sweeps (`python benchmarks/joint_fit_noise.py`). Where
+the surface's minimum is a sweep already run and the sweeps scatter about it, the next sweep
+goes along the direction the fit knows least, so the scatter averages down where it matters.
+Forward differences of JACOBIAN_STEP decades start it — a step small enough to stay linear and
+large enough that the response stands above one run's scatter. Each parameter's uncertainty and
+their correlation come from the Gauss-Newton covariance (J^T J)^-1 at the answer with the
+surface's slopes, the points weighted by their measurement's and the runs' own errors together
+and scaled by chi^2 per degree of freedom where that is above one; a pair the calibration
+observables cannot tell apart shows as a correlation near +-1, not as two sharp values.
 
 Failed or unsettled runs give no number (with a message); a value that leaves a calibration
 point without one counts as infeasible, so it cannot win by having fewer terms.
@@ -28,7 +35,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import least_squares, minimize_scalar
+from scipy.optimize import minimize_scalar
 
 from ..dem.experiments import MEASURED_BY
 from ..dem.models import load_model, write_model
@@ -187,13 +194,16 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
                         method="bounded", options={"maxiter": max(3, max_evals), "xatol": 0.01})
         correlation = None
     else:
-        joint_sigmas, correlation = _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages)
+        joint_best, joint_sigmas, correlation = fit_jointly([b for _, _, b in fitted], names, cal, evaluate, evals,
+                                                            max_evals, messages)
     if all(v >= MISSING_PENALTY for _, v, _ in evals):
         raise CalculationFailed(f"no value of {', '.join(names)} in the bounds gave a number at every calibration "
                                 f"point: {messages[:3]}")
-    best = min(evals, key=lambda e: e[1])[0]  # the best values evaluated (the optimiser's answer is one)
-    sigmas = [_curvature_sigma([(e[0][0], e[1], e[2]) for e in evals], best[0])] if len(fitted) == 1 else \
-        joint_sigmas
+    if len(fitted) == 1:  # the best value evaluated (the optimiser's answer is one)
+        best = min(evals, key=lambda e: e[1])[0]
+        sigmas = [_curvature_sigma([(e[0][0], e[1], e[2]) for e in evals], best[0])]
+    else:  # where the joint fit ended: its sweeps' planes judged it, not the luckiest single sweep
+        best, sigmas = joint_best, joint_sigmas
     results = [Fitted(eff.name, p.name, p.unit, x, sg, b) for (eff, p, b), x, sg in zip(fitted, best, sigmas)]
     new_name = f"{base.name}_{'_'.join(effect_names)}"
     path = write_model(case, new_name, description=f"{base.name} + {' + '.join(effect_names)} calibrated on "
@@ -223,95 +233,291 @@ class _Budget(Exception):
 
 
 FEASIBLE_TRIES = 2  # how often a start without a number somewhere moves halfway to the weak bounds
+TRUST_START = 0.5  # decades: how far the first step may reach in each log parameter
+TRUST_MIN = JACOBIAN_STEP / 4  # the reach after refused steps below which the fit stops
+STEP_DONE = 0.01  # decades (x1.023): a proposal this close to a point already run ends the fit
+SCATTER_SETTLED = 0.3  # the sweeps' RMS scatter about the surface, in measurement sigmas, under which a
+# surface minimum at a sweep already run ends the fit; above it, more sweeps still average the scatter down
 
 
-def _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages) -> tuple[list, list]:
+class Surface:
+    """Each calibration point's weighted residual near a centre c as a least-squares surface in
+    d = u - c over the sweeps run: a plane, or a quadratic once the sweeps near c determine one
+    (two more than its coefficients, spread a difference step in every direction). The weights
+    exp(-|d|^2 / 2 b^2) with the bandwidth b the distance of the (coefficients + 2)-th nearest
+    sweep, at least two difference steps: a few more sweeps count than the surface has
+    coefficients, so their scatter averages out, the nearest most, so the surface follows the
+    responses' bends where the sweeps crowd. ``scatter`` is the sweeps' RMS scatter about it
+    in the measurements' sigmas (0 where it has no degree of freedom left). A point's surface leaves out the sweeps
+    where that point had no number. ``spanned`` is False where the sweeps near c do not span
+    every direction (their weighted RMS spread in the least-spread one under a quarter step):
+    ``direction`` is then the one to run a sweep along."""
+
+    def __init__(self, c, seen: dict, has_number):
+        self.c = np.asarray(c, float)
+        n = len(self.c)
+        keys = list(seen)
+        U = np.array(keys, float)
+        F = np.array([seen[k] for k in keys])
+        full = np.all(has_number(F), axis=1)
+        D = U - self.c
+        dist = np.sqrt(np.sum(D**2, axis=1))
+        self.quadratic = False
+        for quadratic in (True, False):
+            q = 1 + n + (n * (n + 1) // 2 if quadratic else 0)
+            if full.sum() < (q + 2 if quadratic else n + 1):
+                continue
+            near = np.sort(dist[full])
+            b = max(2 * JACOBIAN_STEP, float(near[min(len(near), q + 2) - 1]))
+            w = np.exp(-(dist / b) ** 2 / 2)
+            wf = w[full]
+            centred = (D[full] - np.average(D[full], axis=0, weights=wf)) * np.sqrt(wf)[:, None]
+            _, sv, vt = np.linalg.svd(centred, full_matrices=False)
+            spread = sv[-1] / math.sqrt(wf.sum()) if len(sv) == n else 0.0
+            if spread < (JACOBIAN_STEP if quadratic else JACOBIAN_STEP / 4):
+                self.direction = vt[-1] if len(sv) == n else np.eye(n)[0]
+                if quadratic:
+                    continue  # too narrow for a quadratic: try a plane
+                self.spanned = False
+                return
+            self.quadratic, self.bandwidth = quadratic, b
+            break
+        else:
+            self.spanned, self.direction = False, None  # too few sweeps for a plane: differences
+            return
+        self.spanned = True
+        self.coef = np.full((F.shape[1], len(self.features(np.zeros(n)))), np.nan)
+        sq, dof = 0.0, 0.0  # the sweeps' weighted squared scatter about the surface, its degrees of freedom
+        for j in range(F.shape[1]):
+            rows = has_number(F[:, j])
+            if rows.sum() < self.coef.shape[1]:
+                continue
+            A = np.array([self.features(d) for d in D[rows]]) * np.sqrt(w[rows])[:, None]
+            y = F[rows, j] * np.sqrt(w[rows])
+            beta, _, rank, _ = np.linalg.lstsq(A, y, rcond=None)
+            if rank == self.coef.shape[1]:
+                self.coef[j] = beta
+                # Kish's effective count of weighted sweeps, less the coefficients fitted
+                n_eff = w[rows].sum() ** 2 / np.sum(w[rows] ** 2)
+                sq += float(np.sum((y - A @ beta) ** 2)) / w[rows].sum() * n_eff
+                dof += max(n_eff - self.coef.shape[1], 0.0)
+        # in the residuals' units (the measurements' sigmas): 0 where the surface passes through the
+        # sweeps (too few to tell, or no scatter), about the runs' scatter over sigma where they scatter
+        self.scatter = math.sqrt(sq / dof) if dof > 0.5 else 0.0
+
+    def features(self, d):
+        d = np.asarray(d, float)
+        out = [1.0, *d]
+        if self.quadratic:
+            out += [d[i] * d[k] for i in range(len(d)) for k in range(i, len(d))]
+        return np.array(out)
+
+    def level(self, u):
+        return self.coef @ self.features(np.asarray(u, float) - self.c)
+
+    def slopes(self, u):
+        """d level / d u at u, one row per point."""
+        d = np.asarray(u, float) - self.c
+        n = len(d)
+        J = self.coef[:, 1:1 + n].copy()
+        if self.quadratic:
+            k = 1 + n
+            for i in range(n):
+                for m in range(i, n):
+                    J[:, i] += self.coef[:, k] * d[m]
+                    J[:, m] += self.coef[:, k] * d[i]
+                    k += 1
+        return J
+
+    def chi2(self, u):
+        lv = self.level(u)
+        return float(np.sum(np.square(lv[~np.isnan(lv)])))
+
+    def minimum(self, lower, upper):
+        """The surface's lowest chi^2 in the box lower..upper (absolute u)."""
+        from scipy.optimize import lsq_linear, minimize
+
+        ok = ~np.isnan(self.coef).any(axis=1)
+        J0, f0 = self.slopes(self.c)[ok], self.level(self.c)[ok]
+        lin = np.clip(lsq_linear(J0, -f0, bounds=(lower - self.c - 1e-12, upper - self.c + 1e-12)).x + self.c,
+                      lower, upper) if ok.any() else self.c.copy()
+        if not self.quadratic:
+            return lin
+
+        def fun(u):
+            lv, J = self.level(u)[ok], self.slopes(u)[ok]
+            return float(lv @ lv), 2.0 * J.T @ lv
+
+        best = min((minimize(fun, x0, jac=True, method="L-BFGS-B", bounds=list(zip(lower, upper))).x
+                    for x0 in (self.c, lin)), key=self.chi2)
+        return best
+
+
+def fit_jointly(bounds, names, cal, evaluate, evals: list, max_evals: int, messages: list) -> tuple[list, list, list]:
     """Bounded least squares in u = log10(parameter) on the weighted residuals (measured -
-    predicted) / sigma of the calibration points. It starts in the middle of the log-space box
-    (the bounds' geometric means) and, where a calibration point gives no number there (a heap
-    that does not settle, a funnel that arches), moves halfway towards the lower bounds, where
-    the effects are weakest, at most FEASIBLE_TRIES times. The Jacobian by forward differences of
-    JACOBIAN_STEP decades (backwards at an upper bound, or where the forward step leaves a point
-    without a number; a point without one on either side gets no slope). Stops when it converges
-    or has spent ``max_evals`` sweeps (the best evaluated values are the answer either way).
-    Returns (each parameter's sigma, the correlation matrix as nested lists) from the Gauss-Newton
-    covariance at the best values, each point weighted by its measurement's sigma and the
-    prediction's own error (replicates and within-run) in quadrature: the objective leaves the
-    runs' noise out (a noisy evaluation must not score better), the uncertainty must not — a
-    heap's sector scatter of a few degrees is what limits how well two effects are told apart —
-    and scaled by chi^2 per degree of freedom where that is above one. A Jacobian by differences
-    of single noisy runs still overstates how sensitive the points are (the runs' scatter adds to
-    each difference): without replicates these uncertainties are lower bounds."""
-    lo = np.array([math.log10(b[0]) for _, _, b in fitted])
-    hi = np.array([math.log10(b[1]) for _, _, b in fitted])
-    seen, jacobians = {}, {}  # residuals and Jacobians by the point (u) they were evaluated at
-    model_se = {}  # the predictions' own errors there
+    predicted) / sigma of the calibration points, on a response surface fitted to all the
+    sweeps run rather than on single sweeps: where each evaluation is a DEM run with its own
+    scatter, a step judged by one run is taken or refused by the scatter and the best single run
+    is a lucky draw (scipy's least_squares with forward differences did both, measured on the
+    pair twin and on a noisy stand-in, benchmarks/joint_fit_noise.py). ``bounds``: one (low,
+    high) per parameter, both positive; ``names`` theirs, for messages; ``cal``: (mixture,
+    observable, measured, sigma) points; ``evaluate(values)`` runs one sweep and returns
+    (mixture, observable) -> (prediction, its own error), appending to ``evals``, whose length
+    is what ``max_evals`` counts.
+
+    It starts in the middle of the log-space box (the bounds' geometric means) and, where a
+    calibration point gives no number there (a heap that does not settle, a funnel that arches),
+    moves halfway towards the lower bounds, where the effects are weakest, at most FEASIBLE_TRIES
+    times; then forward differences of JACOBIAN_STEP decades (backwards at an upper bound, or
+    where the forward step leaves a point without a number). Each next sweep runs where the
+    surface around the current point c (Surface: a plane, a quadratic once the sweeps allow)
+    has its lowest chi^2 within the trust region (TRUST_START decades of c at first, doubled
+    after a step that used it all), and c moves there; a sweep along the least-spread direction
+    where the sweeps near c do not span every one. A point without a number at some calibration
+    point is not moved to (the reach halves). Where the surface's minimum is a sweep already run
+    (within STEP_DONE decades) it stops if the sweeps lie on the surface (scatter under
+    SCATTER_SETTLED sigmas), and otherwise runs the next along the direction the surface's slopes
+    determine least, about one sigma of the scatter away; it stops too when the reach falls under
+    TRUST_MIN or it has spent ``max_evals`` sweeps. The answer is the sweep run, near c, where the
+    last surface's chi^2 is lowest.
+
+    Returns (the values, each parameter's sigma, the correlation matrix as nested lists), the
+    last two from the Gauss-Newton covariance at the answer with the surface's slopes, each point
+    weighted by its measurement's sigma and the prediction's own error (replicates and
+    within-run) in quadrature: the objective leaves the runs' noise out (a noisy evaluation must
+    not score better), the uncertainty must not — a heap's sector scatter of a few degrees is
+    what limits how well two effects are told apart — and scaled by the surface's chi^2 per
+    degree of freedom where that is above one. Slopes fitted to few noisy sweeps still overstate
+    how sensitive the points are: without replicates these uncertainties are lower bounds."""
+    n = len(bounds)
+    lo = np.array([math.log10(b[0]) for b in bounds])
+    hi = np.array([math.log10(b[1]) for b in bounds])
+    seen, model_se = {}, {}  # by the point (u) evaluated: residuals, the predictions' own errors
     missing_value = math.sqrt(MISSING_PENALTY)  # a point without a number: chi^2 counts MISSING_PENALTY
 
+    def key(u):
+        return tuple(np.round(np.asarray(u, float), 9))
+
     def residuals(u):
-        key = tuple(np.round(u, 9))
-        if key not in seen:
+        k = key(u)
+        if k not in seen:
             if len(evals) >= max_evals:
                 raise _Budget
-            pred = evaluate(10.0 ** np.asarray(u))
-            seen[key] = np.array([(m - pred[(mix, o)][0]) / s if (mix, o) in pred else missing_value
-                                  for mix, o, m, s in cal])
-            model_se[key] = np.array([pred[(mix, o)][1] if (mix, o) in pred else math.nan for mix, o, _, _ in cal])
-        return seen[key]
+            pred = evaluate(10.0 ** np.asarray(u, float))
+            seen[k] = np.array([(m - pred[(mix, o)][0]) / s if (mix, o) in pred else missing_value
+                                for mix, o, m, s in cal])
+            model_se[k] = np.array([pred[(mix, o)][1] if (mix, o) in pred else math.nan for mix, o, _, _ in cal])
+        return seen[k]
 
     def has_number(f):
-        return f != missing_value
+        return np.asarray(f) != missing_value
 
-    def jacobian(u):
-        f0, cols = residuals(u), []
-        for i in range(len(u)):
-            col = np.zeros_like(f0)
+    def feasible(k):
+        return bool(has_number(seen[k]).all())
+
+    def differences(u) -> bool:
+        """Forward differences at u; False if every one had been run already."""
+        f0, before = residuals(u), len(seen)
+        for i in range(n):
             todo = has_number(f0)
             for h in ((JACOBIAN_STEP, -JACOBIAN_STEP) if u[i] + JACOBIAN_STEP <= hi[i] else (-JACOBIAN_STEP,)):
                 if not todo.any() or u[i] + h < lo[i] - 1e-12:
                     break
                 du = np.array(u, float)
                 du[i] += h
-                f = residuals(du)
-                ok = todo & has_number(f)
-                col[ok] = (f[ok] - f0[ok]) / h
-                todo &= ~ok
-            cols.append(col)
-        jacobians[tuple(u)] = np.column_stack(cols)
-        return jacobians[tuple(u)]
+                todo &= ~has_number(residuals(du))
+        return len(seen) > before
 
-    u0 = (lo + hi) / 2
+    def answer(c):
+        """The sweep run nearest c's surface minimum in chi^2 on that surface, among those within
+        its bandwidth (c itself where no surface is known)."""
+        s = Surface(c, seen, has_number)
+        ks = [k for k in seen if feasible(k)]
+        if not s.spanned or not ks:
+            return np.asarray(c, float), s
+        near = [k for k in ks if np.linalg.norm(np.array(k) - c) <= s.bandwidth] or ks
+        return np.array(min(near, key=s.chi2)), Surface(min(near, key=s.chi2), seen, has_number)
+
+    def run_new(candidates) -> bool:
+        """Run the first of the candidate points (clipped to the box) not run yet; False if all were."""
+        for u in candidates:
+            u = np.clip(u, lo, hi)
+            if key(u) not in seen:
+                residuals(u)
+                return True
+        return False
+
+    def least_known(s, c):
+        """The direction in u the surface's slopes at c determine least (the smallest eigenvalue
+        of J^T J) and how far one sigma of the sweeps' scatter reaches along it."""
+        J = s.slopes(c)
+        J = J[~np.isnan(J).any(axis=1)]
+        lam, vec = np.linalg.eigh(J.T @ J)
+        return vec[:, 0], float(s.scatter / math.sqrt(max(lam[0], 1e-12)))
+
+    c = (lo + hi) / 2
+    refused = 0
     try:
         for _ in range(FEASIBLE_TRIES):
-            if has_number(residuals(u0)).all():
+            if has_number(residuals(c)).all():
                 break
-            u0 = (u0 + lo) / 2
+            c = (c + lo) / 2
             messages.append("the joint fit's start gave no number at some calibration point; it starts weaker, at "
-                            + ", ".join(f"{p.name} = {10**x:.3g}" for (_, p, _), x in zip(fitted, u0)))
-        least_squares(residuals, u0, jac=jacobian, bounds=(lo, hi), method="trf", x_scale=1.0,
-                      xtol=1e-3, ftol=1e-3, max_nfev=max_evals)
+                            + ", ".join(f"{name} = {10**x:.3g}" for name, x in zip(names, c)))
+        reach, explored = TRUST_START, 0
+        while reach >= TRUST_MIN:
+            s = Surface(c, seen, has_number)
+            if not s.spanned and s.direction is None:
+                if not differences(c):
+                    break  # no plane from the differences either (points without a number there)
+                continue
+            if not s.spanned:  # a sweep along the direction the sweeps near c leave open
+                if not run_new([c + sign * 2 * JACOBIAN_STEP * s.direction for sign in (1, -1)]):
+                    break
+                continue
+            u = s.minimum(np.maximum(lo, c - reach), np.minimum(hi, c + reach))
+            if min(np.max(np.abs(np.array(k) - u)) for k in seen) < STEP_DONE:
+                if s.scatter < SCATTER_SETTLED:
+                    break  # the surface's minimum is a sweep already run, and the sweeps lie on it: converged
+                # the sweeps scatter about the surface: one more along the direction the fit knows least,
+                # about its one-sigma reach away (two steps at least, the trust region's at most), either side
+                v, extent = least_known(s, c)
+                d = min(max(extent, 2 * JACOBIAN_STEP), reach)
+                explored += 1
+                if not run_new([c + sign * d * v for sign in ((1, -1) if explored % 2 else (-1, 1))]):
+                    break
+                continue
+            step = float(np.max(np.abs(u - c)))
+            if not has_number(residuals(u)).all():
+                refused += 1
+                reach = step / 2
+                continue
+            if step > 0.9 * reach:
+                reach = min(2 * reach, float(np.max(hi - lo)))
+            c = u
     except _Budget:
-        messages.append(f"the joint fit spent its {max_evals} sweeps before converging; the best values "
-                        f"evaluated are the answer (--max-evals for more)")
-    best_u = np.log10(min(evals, key=lambda e: e[1])[0])
-    n = len(fitted)
+        messages.append(f"the joint fit spent its {max_evals} sweeps before converging; the best point on its "
+                        f"surface so far is the answer (--max-evals for more)")
+    if refused:
+        messages.append(f"{refused} sweep(s) of the joint fit gave no number at some calibration point; it did not "
+                        f"move there")
+    best, s = answer(c)
+    values = [float(x) for x in 10.0**best]
     nan = ([math.nan] * n, np.full((n, n), math.nan).tolist())
-    if not jacobians:
+    if not s.spanned:
         messages.append("no Jacobian was measured: uncertainties not known")
-        return nan
-    # the Jacobian measured nearest the best values (the best is often where the fit ended; a
-    # difference step that happened to score better by the runs' scatter is within a step of it)
-    at = min(jacobians, key=lambda k: float(np.sum((np.array(k) - best_u) ** 2)))
-    sigma = np.array([c[3] for c in cal], float)
-    se = np.nan_to_num(model_se[tuple(np.round(at, 9))], nan=0.0)
+        return (values, *nan)
+    at = key(best)
+    sigma = np.array([p[3] for p in cal], float)
+    se = np.nan_to_num(model_se[at], nan=0.0)
     total = sigma / np.hypot(sigma, se)
-    J = jacobians[at] * total[:, None]  # in units of the total sigma
+    J = np.nan_to_num(s.slopes(best)) * total[:, None]  # in units of the total sigma
     cov = np.linalg.pinv(J.T @ J)
     # a fit that misses its points by more than their errors say (chi^2 per degree of freedom
     # above one) has errors larger than stated: the covariance is scaled by it, as scipy's
     # curve_fit does with absolute_sigma=False (Press et al., Numerical Recipes, 3rd ed., 15.6)
-    f = seen[tuple(np.round(at, 9))]
-    ok = has_number(f)
+    f = s.level(best)
+    ok = ~np.isnan(f) & has_number(seen[at])
     dof = int(ok.sum()) - n
     if dof > 0:
         reduced = float(np.sum((f[ok] * total[ok]) ** 2)) / dof
@@ -327,10 +533,9 @@ def _fit_jointly(fitted, cal, evaluate, evals, max_evals, messages) -> tuple[lis
     if np.linalg.matrix_rank(J.T @ J) < n or not np.all(sd > 0):
         messages.append("the calibration observables do not tell the effects apart (singular Jacobian): "
                         "uncertainties not known")
-        return nan
+        return (values, *nan)
     corr = cov / np.outer(sd, sd)
-    x = 10.0**best_u
-    return [float(xi * (10.0**s - 10.0**-s) / 2) for xi, s in zip(x, sd)], corr.tolist()
+    return values, [float(xi * (10.0**sd_i - 10.0**-sd_i) / 2) for xi, sd_i in zip(values, sd)], corr.tolist()
 
 
 def _curvature_sigma(evals, best):
