@@ -13,9 +13,10 @@ on a response surface through all the sweeps run (a plane, then a quadratic, wei
 the current point; Surface) rather than on single sweeps, each next sweep where the surface has
 its lowest chi^2 within a trust region (fit_jointly). A DEM sweep scatters: scipy's
 least_squares on forward differences of single sweeps took and refused its steps by that
-scatter and answered with the luckiest sweep; on tests/test_loop_rules.py's noisy stand-in (a
-heap's run scatter 1.5 of its measurement's sigma) it found two strengths within 30 % on 4 of 24
-draws, the surface on 23 at the same 20 sweeps (`python benchmarks/joint_fit_noise.py`). Where
+scatter and answered with the luckiest sweep; on a noisy stand-in of the pair twin (a heap's
+run scatter 1.5 of its measurement's sigma, a bed's 0.75) it found both strengths within 30 % on
+4 of 24 draws, the surface on 21 at the same 20 sweeps (benchmarks/joint_fit_noise.py,
+docs/results/joint-fit-noise.csv; tests/test_loop_rules.py asserts 5 of 6 draws). Where
 the surface's minimum is a sweep already run and the sweeps scatter about it, the next sweep
 goes along the direction the fit knows least, so the scatter averages down where it matters.
 Forward differences of JACOBIAN_STEP decades start it — a step small enough to stay linear and
