@@ -14,8 +14,9 @@ hidden rolling (epsd2, 0.4) -> chi2/N 7.8, cohesion 88 % (78-97 %), rolling 69 %
 of 0.25 -> chi2/N 5.7, rolling 75 % (54-92 %) first, cohesion 73 %, "cannot separate"; no hidden
 effect -> chi2/N 0.85, within the noise; both hidden in the candidates' own forms (cohesion 2e4,
 rolling 0.3) -> cohesion alone 89 % (AICc 22.6), the pair not claimed (25.5); the pair calibrated
-together (calibrate --add cohesion,rolling_resistance) lowers both errors and trades the two off
-(correlation -0.87), at cohesion 2.9e4 +- 1.1e4 and rolling 0.14 +- 0.12.
+together (calibrate --add cohesion,rolling_resistance) lowers both errors, trades the two off
+(correlation -0.97) and finds both within 30 %: cohesion 2.6e4 +- 1.0e4, rolling 0.24 +- 0.18
+(the joint fit on its response surface; on single sweeps it had given 2.9e4 and 0.14).
 The case (a copy of tests/data/dem_case) is shared with tests/test_twins.py.
 """
 
@@ -128,13 +129,17 @@ def test_two_hidden_effects_calibrated_together_trade_off_and_lower_both_errors(
     rolling fitted together on the poured beds and the pure powders' heaps; the tapped beds are
     the validation.
 
-    What holds (measured when written, on the twins' 24-diameter plate with the truth's scatter
-    counted): both errors fall (RMS of residual/sigma 5.2 -> 1.1 on the calibration points, 3.9
-    -> 0.8 on the tapped beds), and the two strengths come out strongly anti-correlated (-0.87):
-    both loosen the bed and steepen the heap, so more of one stands for less of the other. The
-    strengths are not within the 30 % the issue asks (cohesion 2.9e4 +- 1.1e4 for 2e4, rolling
-    0.14 +- 0.12 for 0.3), but within 1.3 of their stated errors of the truth's; the fit misses
-    its points by chi^2/dof = 9.8 and says so (uncertainties scaled up)."""
+    What holds (measured, on the twins' 24-diameter plate with the truth's scatter counted):
+    both errors fall (RMS of residual/sigma 5.2 -> 1.2 on the calibration points, 3.9 -> 0.6 on
+    the tapped beds), the two strengths come out strongly anti-correlated (-0.97): both loosen
+    the bed and steepen the heap, so more of one stands for less of the other; the fit misses its
+    points by chi^2/dof = 2.4 and says so (uncertainties scaled up). And both strengths are
+    within the 30 % the issue asks: cohesion 2.57e4 +- 1.0e4 for 2e4 (+28 %), rolling 0.241 +-
+    0.18 for 0.3 (-20 %), the joint fit on its response surface through the four sweeps (on
+    single sweeps, scipy's least_squares as it was, the same four gave 2.9e4 and 0.14: +44 % and
+    -53 %). One draw of the noise, near the bar: on a stand-in that scatters as these runs do, four
+    sweeps find both within 30 % on fewer than half the draws (benchmarks/joint_fit_noise.py; 20
+    sweeps on 21 of 24)."""
     import tomllib
 
     from click.testing import CliRunner
@@ -161,3 +166,7 @@ def test_two_hidden_effects_calibrated_together_trade_off_and_lower_both_errors(
     assert z["calibration"][1] < 0.5 * z["calibration"][0], res.output
     assert z["validation"][1] < z["validation"][0], res.output
     assert "chi^2/dof" in res.output and "scaled" in res.output, res.output  # the scatter is said
+    truth = tomllib.loads(TRUTHS["pair"])["effects"]  # the pair found: both within 30 % (issue #14 item 6)
+    for effect, params in truth.items():
+        (name, true_value), = params.items()
+        assert abs(effects[effect][name] / true_value - 1) < 0.3, (effect, effects[effect], res.output)
