@@ -9,15 +9,16 @@ afresh with SD --bed-noise and --heap-noise, default 0.003 and 1.5 deg against t
 0.004 and 1.0 deg (0.75 and 1.5 sigmas). The twins' runs scatter about that much against their
 synthesised sigmas, which hold the truth's own scatter: over seeds one bed of the pair truth by
 0.002-0.011 in PF (docs/results/bed-seed-scatter-pair.csv), one heap on the twins' 24-diameter
-plate by 2.6-3.7 deg (heap-plate-size.csv). Per method and budget of sweeps, over --draws draws of both
-noises: how often both strengths come out within 30 % of the truth's (issue #14's bar), the
+plate by 2.6-3.7 deg (heap-plate-size.csv). Per method and budget of sweeps, over --draws
+draws of both noises: how often both strengths come out within 30 % of the truth's (issue #14's bar), the
 median error of each, the RMS of (fitted - true) / stated sigma, and the sweeps spent.
 
 Methods: ``surface``, packcli calibrate's joint fit (loop/calibrate.py fit_jointly: a response
 surface through all sweeps); ``differences``, what it did before 2026-12-18: scipy's
 least_squares (trust-region reflective, xtol = ftol = 1e-3) on forward differences of 0.15
 decades, the best single sweep evaluated the answer and the Gauss-Newton sigma at the Jacobian
-nearest it.
+nearest it (the points weighted by the measurements' and the runs' errors, scaled by chi^2/dof
+above one, as calibrate had it).
 
     python benchmarks/joint_fit_noise.py [--draws 24] [--budgets 9,20] [--csv FILE]
 """
@@ -81,7 +82,7 @@ class _Budget(Exception):
     pass
 
 
-def by_differences(cal, evaluate, evals, max_evals):
+def by_differences(cal, evaluate, evals, max_evals, run_se):
     """The joint fit as calibrate had it before: least_squares on forward differences."""
     from scipy.optimize import least_squares
 
@@ -116,7 +117,15 @@ def by_differences(cal, evaluate, evals, max_evals):
         pass
     best = np.log10(min(evals, key=lambda e: e[1])[0])
     at = min(jac, key=lambda k: float(np.sum((np.array(k) - best) ** 2)))
-    sd = np.sqrt(np.diag(np.linalg.pinv(jac[at].T @ jac[at])))
+    # as calibrate weighed it: each point by its measurement's and the run's errors together, the
+    # covariance scaled by chi^2 per degree of freedom where that is above one
+    sigma = np.array([c[3] for c in cal])
+    total = sigma / np.hypot(sigma, np.array([run_se[c[1]] for c in cal]))
+    J = jac[at] * total[:, None]
+    cov = np.linalg.pinv(J.T @ J)
+    f = seen[tuple(np.round(at, 9))] * total
+    cov *= max(1.0, float(f @ f) / (len(f) - len(at)))
+    sd = np.sqrt(np.diag(cov))
     x = 10.0**best
     return list(x), [float(xi * (10.0**s - 10.0**-s) / 2) for xi, s in zip(x, sd)]
 
@@ -139,7 +148,8 @@ def main():
                 if method == "surface":
                     values, sigmas, _ = fit_jointly(BOUNDS, ["k", "mu"], cal, evaluate, evals, budget, [])
                 else:
-                    values, sigmas = by_differences(cal, evaluate, evals, budget)
+                    values, sigmas = by_differences(cal, evaluate, evals, budget,
+                                                    {"bulk_pf": args.bed_noise, "repose_deg": args.heap_noise})
                 off = [v / t - 1 for v, t in zip(values, TRUTH)]
                 z = [(v - t) / s for v, t, s in zip(values, TRUTH, sigmas)]
                 fits.append((off, z, len(evals)))

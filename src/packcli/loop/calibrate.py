@@ -203,7 +203,7 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
     if len(fitted) == 1:  # the best value evaluated (the optimiser's answer is one)
         best = min(evals, key=lambda e: e[1])[0]
         sigmas = [_curvature_sigma([(e[0][0], e[1], e[2]) for e in evals], best[0])]
-    else:  # where the joint fit ended: its sweeps' planes judged it, not the luckiest single sweep
+    else:  # the sweep the joint fit's surface rates best, not the luckiest single sweep
         best, sigmas = joint_best, joint_sigmas
     results = [Fitted(eff.name, p.name, p.unit, x, sg, b) for (eff, p, b), x, sg in zip(fitted, best, sigmas)]
     new_name = f"{base.name}_{'_'.join(effect_names)}"
@@ -247,10 +247,10 @@ class Surface:
     (two more than its coefficients, spread a difference step in every direction). The weights
     exp(-|d|^2 / 2 b^2) with the bandwidth b the distance of the (coefficients + 2)-th nearest
     sweep, at least two difference steps: a few more sweeps count than the surface has
-    coefficients, so their scatter averages out, the nearest most, so the surface follows the
-    responses' bends where the sweeps crowd. ``scatter`` is the sweeps' RMS scatter about it
-    in the measurements' sigmas (0 where it has no degree of freedom left). A point's surface leaves out the sweeps
-    where that point had no number. ``spanned`` is False where the sweeps near c do not span
+    coefficients, and their scatter averages out; the nearest count most, and the surface follows
+    the responses' bends where the sweeps crowd. ``scatter`` is the sweeps' RMS scatter about it
+    in the measurements' sigmas (0 where it has no degree of freedom left). A point's surface
+    leaves out the sweeps where that point had no number. ``spanned`` is False where the sweeps near c do not span
     every direction (their weighted RMS spread in the least-spread one under a quarter step):
     ``direction`` is then the one to run a sweep along."""
 
@@ -430,8 +430,8 @@ def fit_jointly(bounds, names, cal, evaluate, evals: list, max_evals: int, messa
         return len(seen) > before
 
     def answer(c):
-        """The sweep run nearest c's surface minimum in chi^2 on that surface, among those within
-        its bandwidth (c itself where no surface is known)."""
+        """Of the sweeps with a number everywhere within the bandwidth of c, the one lowest in
+        chi^2 on c's surface, and the surface about it (c itself where no surface is known)."""
         s = Surface(c, seen, has_number)
         ks = [k for k in seen if feasible(k)]
         if not s.spanned or not ks:
