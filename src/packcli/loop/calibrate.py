@@ -437,7 +437,8 @@ def fit_jointly(bounds, names, cal, evaluate, evals: list, max_evals: int, messa
         if not s.spanned or not ks:
             return np.asarray(c, float), s
         near = [k for k in ks if np.linalg.norm(np.array(k) - c) <= s.bandwidth] or ks
-        return np.array(min(near, key=s.chi2)), Surface(min(near, key=s.chi2), seen, has_number)
+        best = np.array(min(near, key=s.chi2))
+        return best, Surface(best, seen, has_number)
 
     def run_new(candidates) -> bool:
         """Run the first of the candidate points (clipped to the box) not run yet; False if all were."""
