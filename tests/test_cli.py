@@ -180,6 +180,35 @@ def test_analyse_of_a_folder_never_run_gives_no_numbers(runner, tmp_path):
     assert res.exit_code == 2 and "not an empty folder" in res.stderr
 
 
+def test_render_of_a_model_writes_the_deck_its_sweep_runs(runner, tmp_path):
+    """render --model: the model's deck (its effect in it), under the run id its sweep plans, so a
+    deck run by hand is the sweep's run; the baseline's deck is another."""
+    import shutil
+
+    case = tmp_path / "case"
+    shutil.copytree(DATA / "dem_case", case)
+    (case / "models").mkdir()
+    (case / "models" / "rolling.toml").write_text(
+        '[model]\ndescription = "rolling"\n[effects.rolling_resistance]\ncoefficient = 0.45\n')
+    meta = {}
+    for model in ("baseline", "rolling"):
+        res = runner.invoke(main, ["render", str(case), "--experiment", "tap", "--mixture", "1:1", "--resolution",
+                                   "quick", "--model", model, "-o", str(tmp_path / model)])
+        assert res.exit_code == 0, res.output
+        meta[model] = json.loads((tmp_path / model / "meta.json").read_text())
+        res = runner.invoke(main, ["sweep", str(case), "--experiments", "tap", "--mixtures", "1:1", "--resolution",
+                                   "quick", "--replicates", "1", "--model", model, "--dry-run", "--json"])
+        assert res.exit_code == 0, res.output
+        assert [r["run_id"] for r in json.loads(res.output)["runs"]] == [meta[model]["run_id"]]
+    assert meta["baseline"]["run_id"] != meta["rolling"]["run_id"]
+    decks = {m: (tmp_path / m / "in.deck").read_text() for m in meta}
+    assert "0.45" in decks["rolling"] and "0.45" not in decks["baseline"]
+    res = runner.invoke(main, ["render", str(case), "--experiment", "tap", "--mixture", "1:1", "--model", "nosuch",
+                               "-o", str(tmp_path / "nosuch")])
+    assert res.exit_code == 2 and "--model" in res.stderr and "nosuch.toml" in res.stderr, res.stderr
+    assert not (tmp_path / "nosuch").exists()
+
+
 def test_case_makefile_reruns_only_what_changed(tmp_path):
     """make with real file dependencies: a second make does nothing; touching the measurements
     reruns the comparison, not the sweep (here only the analytic target, no LIGGGHTS needed)."""

@@ -137,6 +137,11 @@ def handle_errors(f):
     return wrapper
 
 
+def model_option(f):
+    return click.option("--model", "model_name", default="baseline", show_default=True,
+                        help="DEM model: CASE/models/NAME.toml (baseline = the case's [dem] table).")(f)
+
+
 def json_option(f):
     return click.option("--json", "as_json", is_flag=True, help="Print JSON to stdout instead of a table.")(f)
 
@@ -358,7 +363,7 @@ def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixt
 
 @main.command("diagnose")
 @case_argument
-@click.option("--model", "model_name", default="baseline", show_default=True, help="DEM model (CASE/models/NAME.toml).")
+@model_option
 @click.option("--candidates", type=CommaList(), default=None,
               help="Comma-separated effects (default: every effect not in the model).")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
@@ -392,7 +397,7 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_repli
 
 @main.command("calibrate")
 @case_argument
-@click.option("--model", "model_name", default="baseline", show_default=True)
+@model_option
 @click.option("--add", "effects", type=CommaList(), required=True,
               help="The effect to add and fit (one parameter each); comma-separated effects are fitted together.")
 @click.option("--on", "on", type=CommaList(), required=True,
@@ -469,12 +474,15 @@ def _status_line(st) -> str:
 @click.option("--resolution", type=RESOLUTION, default="default", show_default=True)
 @click.option("--seed", type=click.IntRange(1, 10000), default=1, show_default=True)
 @click.option("--mpi", type=click.IntRange(1, 64), default=1, show_default=True, help="MPI ranks the deck is split for.")
+@model_option
 @handle_errors
-def render(case, experiment, mixture, out_dir, resolution, seed, mpi):
-    """Render one LIGGGHTS run (deck, meshes, meta.json) into a folder, and print its DEM scaling."""
+def render(case, experiment, mixture, out_dir, resolution, seed, mpi, model_name):
+    """Render one LIGGGHTS run (deck, meshes, meta.json) into a folder, and print its DEM scaling.
+    With --model, the deck that model's sweep runs (the same run id)."""
     from .workflows import run_render
 
-    rendered, out = run_render(case, experiment, mixture, out_dir, resolution=resolution, seed=seed, mpi=mpi)
+    rendered, out = run_render(case, experiment, mixture, out_dir, resolution=resolution, seed=seed, mpi=mpi,
+                               model=model_name)
     for line in rendered.meta["scaling"]:
         click.echo(line)
     click.echo(f"wrote {out} ({', '.join(sorted(rendered.files))})")
@@ -552,8 +560,7 @@ def analyse(folder, as_json):
 @click.option("--executor", type=click.Choice(["local", "dask"]), default="local", show_default=True,
               help="local: a pool of --jobs runs on this machine; dask: a dask.distributed cluster.")
 @click.option("--scheduler", default=None, help="dask scheduler address (tcp://host:8786); none = a local cluster.")
-@click.option("--model", "model_name", default="baseline", show_default=True,
-              help="DEM model: CASE/models/NAME.toml (baseline = the case's [dem] table).")
+@model_option
 @click.option("--dry-run", is_flag=True,
               help="Run nothing: print every run's particles, steps and forecast wall time on this machine.")
 @json_option

@@ -163,20 +163,21 @@ def run_magnetic(case_path, *, reference=None, target=None, model_spec=None, mea
 
 
 # ---------------------------------------------------------------- DEM
-def run_render(case_path, experiment, mixture, out_dir, *, resolution="default", seed=1, mpi=1):
-    """Render one run into ``out_dir`` (created; must be empty)."""
+def run_render(case_path, experiment, mixture, out_dir, *, resolution="default", seed=1, mpi=1, model="baseline"):
+    """Render one run of ``model`` into ``out_dir`` (created; must be empty): the deck its sweep
+    would run for that seed."""
     from .dem.profile import Profile
     from .dem.render import render
     from .dem.setup import build_setup
     from .fileio import write_all
 
-    case = load_case(case_path)
-    setup = build_setup(case, mixture, experiment, resolution=resolution, seed=seed, mpi=mpi)
+    case, m = _case_and_model(case_path, model)
+    setup = build_setup(case, mixture, experiment, resolution=resolution, seed=seed, settings=m.settings, mpi=mpi)
     try:
         version = Profile.from_env(mpi).version()
     except Exception:
         version = "unknown"
-    rendered = render(setup, version)
+    rendered = render(setup, version, model_name=m.name)
     out = Path(out_dir)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise InputError("exists and is not an empty folder", file=str(out), field="-o")
