@@ -2,7 +2,8 @@
 baseline and under every effect at its probe strength, kept byte for byte in
 tests/data/golden/. tests/test_golden_decks.py compares; a refactor must change no deck by
 accident. Where a deck changes on purpose, regenerate and say why in the commit (cached runs
-rerun when their deck changes):
+rerun when their deck changes). A combination the case refuses to render (more particles than its
+max_particles) is kept as one line saying so:
 
     python tests/golden_decks.py --write
 """
@@ -44,6 +45,7 @@ def decks() -> dict[str, bytes]:
     from packcli.case.loader import load_case
     from packcli.dem.render import render
     from packcli.dem.setup import build_setup
+    from packcli.errors import InputError
 
     out = {}
     for label, (folder, plan) in CASES.items():
@@ -51,8 +53,12 @@ def decks() -> dict[str, bytes]:
         for model, settings in _models(case):
             for exp, mixtures in plan.items():
                 for mix in mixtures:
-                    setup = build_setup(case, mix, exp, resolution="quick", seed=1, settings=settings)
                     name = f"{label}-{model}-{exp}-{mix.replace(':', '_')}.lmp"
+                    try:
+                        setup = build_setup(case, mix, exp, resolution="quick", seed=1, settings=settings)
+                    except InputError as exc:  # a run the case refuses (its max_particles) is kept as refused
+                        out[name] = f"# refused: {exc.field}: {exc.detail}\n".encode()
+                        continue
                     out[name] = render(setup, VERSION, model_name=model).files["in.deck"]
         setup = build_setup(case, next(iter(case.mixtures)), "tap", resolution="quick", seed=2, mpi=2)
         out[f"{label}-baseline-tap-mpi2-seed2.lmp"] = render(setup, VERSION).files["in.deck"]

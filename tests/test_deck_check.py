@@ -62,6 +62,8 @@ GOOD = 'fix ins all insert/pack seed 50000017 distributiontemplate pdd maxattemp
     ("jump /tmp/deck label", "jump SELF label"),
     ("$c touch /tmp/x", "command '$c'"),
     ("${cmd} x", "command '${cmd}'"),
+    ("neighbor 4e-05 multi", "multi finds no granular contacts"),
+    ("neighbor 4e-05 nsq", "neighbor takes a skin and bin"),
     ("pair_style eam", "pair_style is gran"),
     ("pair_coeff * * /etc/shadow", "pair_coeff takes * * only"),
     ("region r prism 0 1 0 1 0 1 0 0 0", "region style"),

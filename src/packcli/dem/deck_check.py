@@ -119,6 +119,11 @@ def check_command(ws: list[str], where: str, depth: int = 0):
     elif cmd == "jump":
         if len(args) != 2 or args[0] != "SELF":
             raise DeckRefused("jump goes to a label of the same deck only (jump SELF label)", field=where)
+    elif cmd == "neighbor" and (len(args) != 2 or args[1] != "bin"):
+        # LIGGGHTS 3.8 runs "multi" beside pair gran, but its lists then hold no neighbours: the
+        # spheres pass through each other and only the walls hold them (measured, docs/dem.md)
+        raise DeckRefused("neighbor takes a skin and bin here (multi finds no granular contacts in LIGGGHTS 3.8)",
+                          field=where)
     elif cmd == "pair_style" and (not args or args[0] != "gran"):
         raise DeckRefused("pair_style is gran in packcli's decks", field=where)
     elif cmd == "pair_coeff" and args != ["*", "*"]:
