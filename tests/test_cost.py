@@ -174,6 +174,32 @@ def test_dry_run_without_liggghts_still_counts(tmp_path, monkeypatch):
     assert len([line for line in res.output.splitlines() if line.startswith("fill-")]) == 3
 
 
+def test_dry_run_says_where_sizes_lie_further_apart_than_any_forecast_was_checked_on(tmp_path, monkeypatch):
+    """A plan with spheres 12.5x apart in size (8 and 100 um) is priced, and told to be unchecked:
+    the neighbour lists of such beds cost what the equal-sphere probe never sees (docs/dem.md);
+    the test case's own spread (1.9x) gets no such line."""
+    from click.testing import CliRunner
+    from conftest import DEM_CASE
+
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", str(tmp_path / "no-such-liggghts"))  # counting needs no binary
+    case = tmp_path / "case"
+    shutil.copytree(DEM_CASE, case)
+    toml = case / "case.toml"
+    text = toml.read_text().replace("diameter_um = 40.0", "diameter_um = 8.0").replace("diameter_um = 75.0",
+                                                                                        "diameter_um = 100.0")
+    toml.write_text(text.replace('"0:1" = [0, 1]', '"0:1" = [0, 1]\n"1:99" = [1, 99]'))
+    args = ["sweep", str(case), "--experiments", "fill", "--resolution", "quick", "--replicates", "1", "--dry-run"]
+    wide = CliRunner().invoke(main, [*args, "--mixtures", "1:99,0:1"])
+    assert wide.exit_code == 0, wide.output
+    note = [line for line in wide.output.splitlines() if line.startswith("forecast unchecked")]
+    assert len(note) == 1 and "1 run(s) with spheres up to 12.5x apart" in note[0], wide.output
+    doc = json.loads(CliRunner().invoke(main, [*args, "--mixtures", "1:99", "--json"]).output)
+    assert doc["size_spread"].startswith("forecast unchecked")
+    narrow = CliRunner().invoke(main, ["sweep", str(DEM_CASE), "--experiments", "fill", "--resolution", "quick",
+                                       "--replicates", "1", "--dry-run", "--json"])
+    assert json.loads(narrow.output)["size_spread"] is None
+
+
 def test_dry_run_refuses_a_run_past_max_particles(tmp_path, runner):
     from conftest import DEM_CASE, one_line_error
 

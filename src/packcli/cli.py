@@ -625,7 +625,7 @@ def _print_dry_run(plan, as_json: bool):
     p = plan.probe
     if as_json:
         _dump({"folder": str(plan.folder), "jobs": plan.jobs, "probe": asdict(p) if p else None,
-               "convergence": plan.convergence,
+               "convergence": plan.convergence, "size_spread": plan.size_spread,
                "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
                "wall_time_cap_s": plan.wall_cap_s, "particle_steps": plan.particle_steps,
                "runs": [{**asdict(f), "cached": f.run_id in plan.cached, "timed_out": f.run_id in plan.timed_out}
@@ -644,8 +644,9 @@ def _print_dry_run(plan, as_json: bool):
                f"{plan.particle_steps:.3g} particle-steps "
                f"expected; on {plan.jobs} job(s): {_seconds(plan.wall_s)} expected, at most {_seconds(plan.wall_cap_s)} "
                "(every stage to its time cap)")
-    if plan.convergence:
-        click.echo(plan.convergence)
+    for note in (plan.convergence, plan.size_spread):
+        if note:
+            click.echo(note)
     if p is None:
         click.echo(f"no wall-time forecast: {plan.probe_error}")
     else:

@@ -73,6 +73,7 @@ class DryRun:
     probe_error: str
     jobs: int
     timed_out: set = field(default_factory=set)  # of cached: killed by a limit no longer than this one
+    size_spread: str | None = None  # size_spread_summary of the plan
 
     @property
     def to_run(self):
@@ -138,6 +139,25 @@ def convergence_summary(rendered) -> str | None:
             "each run's meta.json)")
 
 
+# the widest size spread (largest sphere over smallest) whose runs came near their forecast: psd_width's
+# mixtures (10.3) ran 1.1-1.5x it beside other runs (README, step 3d); the full-PSD 4:4 bed (25.9)
+# spent 92 % of its time building neighbour lists, which the equal-sphere probe never sees (docs/dem.md)
+FORECAST_CHECKED_SPREAD = 12.0
+
+
+def size_spread_summary(rendered) -> str | None:
+    """One line on the runs of a plan whose sizes lie further apart than any forecast was checked
+    on, or None."""
+    spreads = [max(c["diameter_m"] for c in r.meta["classes"]) / min(2.0 * c["atom_radius_m"] for c in r.meta["classes"])
+               for r in rendered]
+    wide = [x for x in spreads if x > FORECAST_CHECKED_SPREAD]
+    if not wide:
+        return None
+    return (f"forecast unchecked: {len(wide)} run(s) with spheres up to {max(wide):.3g}x apart in size (checked up to "
+            f"{FORECAST_CHECKED_SPREAD:.0f}x): LIGGGHTS' neighbour lists can make such a run many times slower than "
+            "forecast (docs/dem.md, Neighbour lists)")
+
+
 # a tapped bed with more of its interior crystal-like than this has ordered (a random packing has
 # ~0; the test case's one-size beds 0-35 % after 60 taps, 35-100 % after 500: docs/dem.md)
 ORDERED_SHARE = 0.1
@@ -186,7 +206,7 @@ def dry_run(case, experiments, mixtures=None, *, resolution="default", replicate
     done = set() if force else {r.run_id for r in rendered if is_done(folder / "runs", r.run_id, timeout_s)}
     timed_out = {i for i in done if load_status(folder / "runs" / i).failure == "timeout"}
     return DryRun(folder, [prices[r.run_id] for r in rendered], convergence_summary(rendered), done, p, why,
-                  int(jobs), timed_out)
+                  int(jobs), timed_out, size_spread_summary(rendered))
 
 
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,
