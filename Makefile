@@ -51,13 +51,19 @@ dem: install
 # seeds, benchmarks/pure_bed_seeds.py; swept on the taps); the rods only in L's coarsest class
 # (ROD_MODEL: psd_width + coarse_rods 2.0, where the paper saw them; swept on the taps); the contact EFFECT calibrated on the
 # two angles of repose only, as the paper did (calibrate sweeps its Table 2 validation itself); every
-# model's points as docs/results/paper-loop.csv. `packcli sweep CASE --dry-run` prices each sweep
-# first.
+# model's points as docs/results/paper-loop.csv. The S bed's two ways up together (S_MODEL: both PSDs in
+# 8 classes of D0.5-D99.5 and particle friction 0.2) on the S powder alone (S_MIXTURES; a mixture's
+# spheres lie 26x apart in size, and LIGGGHTS' neighbour lists make its bed take days: docs/dem.md;
+# the 8:0 bed alone runs 1.6-2.5 h, hence its own --timeout). `packcli sweep CASE --dry-run` prices
+# each sweep first.
 GEOMETRY ?= psd_width
 SHAPE_MODEL ?= baseline_psd_width_shape
 ROD_MODEL ?= baseline_psd_width_coarse_rods
+S_MODEL ?= baseline_psd_full_friction
+S_MIXTURES ?= 8:0
 LOOP_MODELS = --model dem:resolution=$(RESOLUTION) --model dem:resolution=$(RESOLUTION),model=baseline_$(GEOMETRY) \
   --model dem:resolution=$(RESOLUTION),model=$(SHAPE_MODEL) --model dem:resolution=$(RESOLUTION),model=$(ROD_MODEL) \
+  --model dem:resolution=$(RESOLUTION),model=$(S_MODEL) \
   --model dem:resolution=$(RESOLUTION),model=baseline_$(EFFECT) --model rcp --model table:edem --model table:desmond
 loop: install
 	packcli sweep $(CASE) $(DEM_OPTS)
@@ -72,6 +78,7 @@ loop: install
 	  --candidates $(AGAIN_CANDIDATES) $(DEM_OPTS) -o $(OUT)/diagnose-$(GEOMETRY)
 	packcli sweep $(CASE) --model $(SHAPE_MODEL) --experiments tap $(DEM_OPTS)
 	packcli sweep $(CASE) --model $(ROD_MODEL) --experiments tap $(DEM_OPTS)
+	packcli sweep $(CASE) --model $(S_MODEL) --experiments tap --mixtures $(S_MIXTURES) $(DEM_OPTS) --timeout 14400
 	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
 	packcli compare $(CASE) $(LOOP_MODELS) -o $(OUT)/loop
 	cp $(OUT)/loop/points.csv docs/results/paper-loop.csv
