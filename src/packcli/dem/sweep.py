@@ -140,8 +140,8 @@ def convergence_summary(rendered) -> str | None:
 
 
 # past this size spread (largest sphere over smallest) no forecast was checked: the coarse-rod beds
-# (6.8) ran 1.1-1.5x theirs beside other runs (README, step 3d), psd_width's nine beds (10.3) well
-# inside theirs; the full-PSD 4:4 bed (25.9) spent 92 % of its time building neighbour lists, which
+# (6.8) ran 1.1-1.5x theirs beside other runs (README, step 3d), psd_width's nine beds (10.3) in 90
+# min on an earlier machine against today's 3.0-h forecast; the full-PSD 4:4 bed (25.9) spent 92 % of its time building neighbour lists, which
 # the equal-sphere probe never sees, while its 1:7 bed (25.9, few fines) met its forecast (docs/dem.md)
 FORECAST_CHECKED_SPREAD = 12.0
 
