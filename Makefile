@@ -54,7 +54,7 @@ dem: install
 # model's points as docs/results/paper-loop.csv. The S bed's two ways up together (S_MODEL: both PSDs in
 # 8 classes of D0.5-D99.5 and particle friction 0.2) on the S powder alone (S_MIXTURES; a mixture's
 # spheres lie 26x apart in size, and LIGGGHTS' neighbour lists make its bed take days: docs/dem.md;
-# the 8:0 bed alone runs 1.6-2.5 h, hence its own --timeout). `packcli sweep CASE --dry-run` prices
+# the 8:0 bed alone ran 2.85 h against a 96-min forecast, hence its own --timeout). `packcli sweep CASE --dry-run` prices
 # each sweep first.
 GEOMETRY ?= psd_width
 SHAPE_MODEL ?= baseline_psd_width_shape
