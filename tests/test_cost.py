@@ -10,7 +10,8 @@ from types import SimpleNamespace
 import pytest
 
 from packcli.cli import main
-from packcli.dem.cost import PRIOR_FALLS, Probe, drop_time, forecast, makespan, prior_steps, probe, work_history
+from packcli.dem.cost import (PRIOR_FALLS, Probe, drop_time, forecast, makespan, prior_steps, probe, speed_history,
+                              work_history)
 from packcli.dem.runner import stage_chunks, work_done
 
 
@@ -65,6 +66,39 @@ def test_history_scales_the_prior_once_it_has_enough_runs():
     f = forecast(_rendered(), {"repose": [0.4, 0.5, 0.9]}, None)
     assert f.steps == round(prior * 0.5) and "3 runs" in f.basis  # the median ratio
     assert forecast(_rendered(), {"repose": [100.0] * 3}, None).steps == 1 + 500 * 100  # never past the cap
+
+
+def _record(root, model, run, experiment, particle_steps, loop_s, status="finished"):
+    folder = root / "dem" / model / "quick" / "runs" / run
+    folder.mkdir(parents=True)
+    (folder / "status.json").write_text(json.dumps({"status": status, "particle_steps": particle_steps,
+                                                    "loop_time_s": loop_s}))
+    (folder / "meta.json").write_text(json.dumps({"experiment": experiment}))
+
+
+def test_speeds_come_from_the_models_own_runs_then_the_cases_and_price_the_seconds(tmp_path):
+    case = SimpleNamespace(results_dir=lambda: tmp_path)
+    for i, rate in enumerate((1e6, 2e6, 4e6)):  # the rods model's beds
+        _record(tmp_path, "rods", f"tap-{i}", "tap", rate * 10, 10.0)
+    _record(tmp_path, "spheres", "tap-0", "tap", 1e7, 10.0)  # the rods' tap-0 taken by another model: one run
+    _record(tmp_path, "spheres", "tap-9", "tap", 9e7, 10.0)
+    _record(tmp_path, "rods", "heap-0", "repose", 5e7, 10.0)
+    _record(tmp_path, "rods", "heap-1", "repose", 5e7, 10.0, status="crashed")  # did no whole work: not a speed
+    own = speed_history(case, "rods")
+    assert sorted(own["tap"][0]) == [1e6, 2e6, 4e6] and own["tap"][1] == "of the model"
+    assert "repose" not in own  # one heap of the case: not yet
+    # two runs of its own: the case's, each run once (tap-0 is one run in two folders)
+    assert speed_history(case, "spheres")["tap"] == ([1e6, 2e6, 4e6, 9e6], "of the case")
+    # a hindcast leaves a run out: the rods have two of their own left, so the case's three others
+    assert speed_history(case, "rods", skip="tap-2")["tap"] == ([1e6, 2e6, 9e6], "of the case")
+    p = Probe(particle_steps_per_s=8e6, startup_s=0.5, particles=0, steps=0, wall_time_s=0, measured="")
+    r = _rendered(experiment="tap", protocol={"taps": 2})
+    r.setup.stage_caps = [500, 50, 50]
+    at_probe, at_own = forecast(r, {}, p), forecast(r, {}, p, own)
+    assert at_own.steps == at_probe.steps  # the speed moves the seconds only
+    assert at_own.wall_s - 0.5 == pytest.approx(4 * (at_probe.wall_s - 0.5))  # the median, 2e6, a quarter of 8e6
+    assert "2e+06/s, 3 runs of the model" in at_own.basis
+    assert forecast(r, {}, None, own).wall_s is None  # no probe, no start-up time: still no seconds
 
 
 def test_work_and_chunks_are_read_from_liggghts_own_lines():
@@ -160,6 +194,8 @@ def test_dry_run_after_the_sweep_knows_what_is_done_and_learns_from_it(priced, d
     doc = json.loads(more.output)
     new = [r for r in doc["runs"] if not r["cached"]]
     assert len(new) == 3 and all("3 runs of the case" in r["basis"] for r in new)
+    # and their seconds at the first sweep's own speed (the same model's three tap runs)
+    assert all("/s, 3 runs of the model" in r["basis"] for r in new)
 
 
 def test_dry_run_without_liggghts_still_counts(tmp_path, monkeypatch):

@@ -654,7 +654,8 @@ def _print_dry_run(plan, as_json: bool):
         click.echo(f"no wall-time forecast: {plan.probe_error}")
     else:
         click.echo(f"priced at {p.particle_steps_per_s:.3g} particle-steps/s + {p.startup_s:.2g} s start-up per run "
-                   f"(probe of {p.measured}{', cached in ' + p.cache_file if p.cached else ''})")
+                   f"(probe of {p.measured}{', cached in ' + p.cache_file if p.cached else ''}), "
+                   "or at the speed a run's basis names (the case's recorded runs)")
 
 
 if __name__ == "__main__":  # pragma: no cover

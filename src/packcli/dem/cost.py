@@ -13,10 +13,14 @@
   (packcli/dem/probe/case.toml, ~1,400 spheres, cut after PROBE_CHUNKS chunks), run once per
   machine, binary and MPI size and cached (PACKCLI_CACHE_DIR, else $XDG_CACHE_HOME/packcli, else
   ~/.cache/packcli). A probe on a busy machine prices every later forecast slow: delete the cache
-  file to measure again.
+  file to measure again. The probe's one-size spheres run 2-3.5x faster per sphere than the paper
+  case's beds, so once a case has recorded HISTORY_MIN runs of an experiment (of the sweep's model,
+  else of any), their median speed replaces the probe's (speed_history); the start-up stays the
+  probe's.
 * A sweep's wall time: the runs packed onto ``jobs`` slots, largest first (LPT scheduling).
 
-Measured forecast against measured wall time: benchmarks/forecast_check.py (docs/results/forecast.csv).
+Measured forecast against measured wall time: benchmarks/forecast_check.py (fresh sweeps) and
+benchmarks/forecast_hindcast.py (a case's recorded runs, each left out of its own history).
 """
 
 from __future__ import annotations
@@ -113,44 +117,89 @@ def prior_steps(experiment: str, stages: list[str], chunk_steps: int, caps: list
                                         * chunks_per_fall)), cap) * chunk_steps for s, cap in zip(stages, caps))
 
 
-def work_history(case) -> dict:
+def recorded_runs(case, skip: str | None = None):
+    """(model folder, run folder name, status, meta) of every run the case has recorded that did
+    real work (finished, or stopped at its time cap: a heap that never settles), but the runs named
+    ``skip`` (a hindcast leaves the run it prices out). Unreadable or foreign files are skipped:
+    history only informs a forecast."""
+    root = Path(case.results_dir()) / "dem"
+    if not root.is_dir():
+        return
+    inside = root.resolve()
+    for status in sorted(root.glob("*/*/runs/*/status.json")):
+        try:
+            if status.is_symlink() or not status.parent.resolve().is_relative_to(inside):
+                continue  # only the case's own run folders
+            if status.parent.name == skip:
+                continue
+            st = json.loads(read_regular(status, CONFIG_CAP))
+            if st.get("status") not in ("finished", "not_settled") or not st.get("particle_steps"):
+                continue
+            meta = json.loads(read_regular(status.parent / "meta.json", CONFIG_CAP))
+        except (OSError, ValueError, PackcliError):
+            continue
+        if isinstance(st, dict) and isinstance(meta, dict):
+            yield status.parents[3].name, status.parent.name, st, meta  # <model>/<resolution>/runs/<run>
+
+
+def work_history(case, skip: str | None = None) -> dict:
     """experiment -> the measured particle-steps of each recorded run of the case over
     what the prior forecast it (its estimated particles x prior_steps). The ratio carries what the
     prior cannot know: how fast this case's beds settle and, for a heap, how many particles leave
-    the plate. Unreadable or foreign files are skipped: history only informs a forecast."""
+    the plate."""
     from .experiments import experiment as experiment_named
     from .run_folder import stage_caps
 
     out: dict = {}
-    root = Path(case.results_dir()) / "dem"
-    if not root.is_dir():
-        return out
-    inside = root.resolve()
-    for status in root.glob("*/*/runs/*/status.json"):
+    for _, _, st, meta in recorded_runs(case, skip):
         try:
-            if status.is_symlink() or not status.parent.resolve().is_relative_to(inside):
-                continue  # only the case's own run folders
-            st = json.loads(read_regular(status, CONFIG_CAP))
-            # a run that hit its time cap did real work too (a heap that never settles)
-            if st.get("status") not in ("finished", "not_settled") or not st.get("particle_steps"):
-                continue
-            meta = json.loads(read_regular(status.parent / "meta.json", CONFIG_CAP))
             name = str(meta["experiment"])
             stages = experiment_named(name).expected_stages(meta["protocol"])
             prior = int(meta["estimated_particles"]) * prior_steps(name, stages, int(meta["chunk_steps"]),
                                                                    stage_caps(meta), float(meta["dt"]),
                                                                    meta["geometry"])
             ratio = float(st["particle_steps"]) / prior
-            if math.isfinite(ratio) and ratio > 0:
-                out.setdefault(name, []).append(ratio)
-        except (OSError, ValueError, KeyError, TypeError, ZeroDivisionError, PackcliError):
+        except (ValueError, KeyError, TypeError, ZeroDivisionError, PackcliError):
             continue
+        if math.isfinite(ratio) and ratio > 0:
+            out.setdefault(name, []).append(ratio)
     return out
 
 
-def forecast(rendered, history: dict, probe: Probe | None) -> Forecast:
+def speed_history(case, model_folder: str, skip: str | None = None) -> dict:
+    """experiment -> (the measured particle-steps per second of loop time of recorded runs, whose).
+    The probe's one-size spheres run 2-3.5x faster per sphere than the paper case's beds (a wide
+    PSD's neighbour lists, clumps of spheres: benchmarks/forecast_hindcast.py), so a case's own
+    speeds replace it: the model's runs of the experiment once there are HISTORY_MIN (its deck's
+    sizes, shapes and contact model), else the case's runs of it (each run once: a deck another
+    model took is one run), else none."""
+    own: dict = {}
+    case_runs: dict = {}
+    for model, run, st, meta in recorded_runs(case, skip):
+        try:
+            rate = float(st["particle_steps"]) / float(st["loop_time_s"])
+            name = str(meta["experiment"])
+        except (KeyError, TypeError, ValueError, ZeroDivisionError):
+            continue
+        if not (math.isfinite(rate) and rate > 0):
+            continue
+        case_runs.setdefault(name, {})[run] = rate
+        if model == model_folder:
+            own.setdefault(name, []).append(rate)
+    out = {}
+    for name, rates in case_runs.items():
+        if len(own.get(name, ())) >= HISTORY_MIN:
+            out[name] = (own[name], "of the model")
+        elif len(rates) >= HISTORY_MIN:
+            out[name] = (list(rates.values()), "of the case")
+    return out
+
+
+def forecast(rendered, history: dict, probe: Probe | None, speeds: dict | None = None) -> Forecast:
     """The run's expected steps (its prior, scaled by the case's recorded runs of the same
-    experiment once there are HISTORY_MIN of them) and wall time, and the caps."""
+    experiment once there are HISTORY_MIN of them) and wall time, and the caps. The seconds come
+    at the median speed of ``speeds`` (speed_history) where it has the experiment, else at the
+    probe's; the start-up time is the probe's."""
     from .experiments import experiment as experiment_named
 
     setup = rendered.setup
@@ -168,8 +217,13 @@ def forecast(rendered, history: dict, probe: Probe | None) -> Forecast:
     n_particles = int(setup.estimated_particles)
     wall = wall_cap = None
     if probe is not None:
-        wall = probe.startup_s + n_particles * steps / probe.particle_steps_per_s
-        wall_cap = probe.startup_s + n_particles * steps_cap / probe.particle_steps_per_s
+        rate = probe.particle_steps_per_s
+        if (speeds or {}).get(setup.experiment):
+            rates, whose = speeds[setup.experiment]
+            rate = statistics.median(rates)
+            basis += f"; {rate:.3g}/s, {len(rates)} runs {whose}"
+        wall = probe.startup_s + n_particles * steps / rate
+        wall_cap = probe.startup_s + n_particles * steps_cap / rate
     return Forecast(rendered.run_id, setup.experiment, setup.mixture, setup.seed, n_particles, setup.dt,
                     setup.chunk_steps, len(stages), int(round(steps)), int(steps_cap), wall, wall_cap, basis)
 

@@ -30,7 +30,7 @@ from ..case.validate import slug
 from ..errors import InputError, PackcliError
 from ..fileio import dumps, write_text
 from . import RUN_TIMEOUT_S
-from .cost import ProbeFailed, forecast, makespan, probe, work_history
+from .cost import ProbeFailed, forecast, makespan, probe, speed_history, work_history
 from .experiments import EXPERIMENTS, experiment, read_results
 from .profile import Profile
 from .render import render
@@ -183,15 +183,16 @@ def is_done(runs_dir: Path, run_id: str, timeout_s: float) -> bool:
     return reused_status(load_status(Path(runs_dir) / run_id), timeout_s)
 
 
-def price(case, rendered, profile: Profile):
+def price(case, rendered, profile: Profile, folder: Path):
     """(forecast per run_id, the probe or None, why not): a probe that cannot run leaves the
-    particles and steps known and the seconds unknown."""
+    particles and steps known and the seconds unknown. ``folder``: the sweep's (sweep_dir), whose
+    model's recorded speeds price its runs."""
     try:
         p, why = probe(profile), ""
     except ProbeFailed as exc:
         p, why = None, str(exc)
-    history = work_history(case)
-    return {r.run_id: forecast(r, history, p) for r in rendered}, p, why
+    history, speeds = work_history(case), speed_history(case, folder.parent.name)
+    return {r.run_id: forecast(r, history, p, speeds) for r in rendered}, p, why
 
 
 def dry_run(case, experiments, mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1, settings=None,
@@ -205,7 +206,7 @@ def dry_run(case, experiments, mixtures=None, *, resolution="default", replicate
     rendered = plan(case, experiments, mixtures, resolution=resolution, replicates=replicates, mpi=mpi,
                     settings=settings, model=model, version=version, seed_offset=seed_offset)
     folder = sweep_dir(case, model, resolution)
-    prices, p, why = price(case, rendered, profile)
+    prices, p, why = price(case, rendered, profile, folder)
     done = set() if force else {r.run_id for r in rendered if is_done(folder / "runs", r.run_id, timeout_s)}
     timed_out = {i for i in done if load_status(folder / "runs" / i).failure == "timeout"}
     adopted = {}
@@ -235,7 +236,7 @@ def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default"
     make_folder(runs_dir)
     with sweep_lock(folder):
         check_tables(folder)
-        prices, _, _ = price(case, rendered, profile)
+        prices, _, _ = price(case, rendered, profile, folder)
         return _run_locked(case, rendered, folder, runs_dir, profile, version, experiments, resolution, model,
                            jobs, force, timeout_s, on_event, executor, scheduler, prices)
 
@@ -438,7 +439,9 @@ def run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, 
                 if r.run_id not in first and not is_done(runs_dir, r.run_id, timeout_s):
                     first[r.run_id] = runs_dir
                     items.append((r, runs_dir))
-        prices, _, _ = price(case, [r for r, _ in items], profile)
+        prices = {}
+        for runs_dir in {d for _, d in items}:  # each at its own model's speeds
+            prices.update(price(case, [r for r, d in items if d == runs_dir], profile, runs_dir.parent)[0])
         order = {id(r): i for i, r in enumerate(largest_first([r for r, _ in items], prices))}
         items.sort(key=lambda it: order[id(it[0])])
         ran = _execute_pool(items, jobs, profile, timeout_s, False, threading.Event(), on_event)
