@@ -12,7 +12,7 @@ AGAIN_CANDIDATES ?= psd_tails
 HEAP_CANDIDATES ?= adhesion_eepa,particle_friction,rolling_resistance
 DEM_OPTS = --resolution $(RESOLUTION) --replicates $(REPLICATES) --jobs $(JOBS)
 
-.PHONY: demo test install install-test liggghts analytic dem loop
+.PHONY: demo test install install-test liggghts analytic dem loop loop-cost
 
 # LIGGGHTS from Debian (needs root for apt-get); recommends (paraview) are not needed
 liggghts:
@@ -92,6 +92,25 @@ loop: install
 	cp $(OUT)/loop/points.csv docs/results/paper-loop.csv
 	packcli history $(CASE)
 	packcli report $(CASE)
+
+# What `make loop` would run, priced and not run (every DEM step with a dry run; the steps run one
+# after another, so their forecasts add). The diagnoses price their first queue, the least they
+# cost; calibrate has no dry run (its sweeps follow each other's answers).
+loop-cost: install
+	packcli sweep $(CASE) $(DEM_OPTS) --dry-run
+	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap.csv --candidates $(DIAGNOSE_CANDIDATES) \
+	  $(DEM_OPTS) --dry-run
+	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap_repose.csv --candidates $(HEAP_CANDIDATES) \
+	  $(DEM_OPTS) --dry-run
+	packcli sweep $(CASE) --model baseline_$(GEOMETRY) --experiments tap $(DEM_OPTS) --dry-run
+	packcli diagnose $(CASE) --model baseline_$(GEOMETRY) --measurements $(CASE)/subsets/pure_powders_tap.csv \
+	  --candidates $(AGAIN_CANDIDATES) $(DEM_OPTS) --dry-run
+	packcli sweep $(CASE) --model $(SHAPE_MODEL) --experiments tap $(DEM_OPTS) --dry-run
+	packcli sweep $(CASE) --model $(ROD_MODEL) --experiments tap $(DEM_OPTS) --dry-run
+	packcli sweep $(CASE) --model $(S_MODEL) --experiments tap --mixtures $(S_MIXTURES) $(DEM_OPTS) --timeout 14400 --dry-run
+	packcli sweep $(CASE) --model $(S_L_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400 --dry-run
+	packcli sweep $(CASE) --model $(S_L_ROD_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400 --dry-run
+	@echo "not priced: packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg (no dry run; see the README)"
 
 demo: analytic dem
 

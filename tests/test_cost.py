@@ -262,3 +262,30 @@ def test_a_pool_starts_the_dearest_runs_first():
     runs = [run("a", 10), run("b", 1000), run("c", 100)]
     assert [r.run_id for r in largest_first(runs, {"a": price(5.0), "b": price(1.0), "c": price(9.0)})] == ["c", "a", "b"]
     assert [r.run_id for r in largest_first(runs, {})] == ["b", "c", "a"]  # no forecast: by particles
+
+
+@pytest.mark.liggghts
+def test_diagnose_dry_run_prices_the_model_and_every_probe_and_writes_nothing(priced):
+    from collections import Counter
+
+    from click.testing import CliRunner
+
+    case = priced[0]
+    before = sorted(p.relative_to(case).as_posix() for p in case.rglob("*"))
+    args = ["diagnose", str(case), "--candidates", "cohesion,adhesion_eepa", "--resolution", "quick",
+            "--replicates", "1", "--dry-run"]
+    doc = json.loads(CliRunner().invoke(main, [*args, "--json"]).output)
+    # the model and its probes (EEPA at its probe and at zero adhesion: switching it on changes the
+    # contact model), each on the case's measured points: three tap beds and the 0:1 heap
+    assert Counter(r["model"] for r in doc["runs"]) == {
+        "baseline": 4, "baseline+cohesion": 4, "baseline+adhesion_eepa": 4, "baseline+adhesion_eepa-zero": 4}
+    # the sweep before ran the model's three tap beds: the diagnosis takes them, prices the rest
+    assert {(r["model"], r["experiment"]) for r in doc["runs"] if r["cached"]} == {("baseline", "tap")}
+    new = [r for r in doc["runs"] if not r["cached"]]
+    assert len(new) == 13 and all(0 < r["wall_s"] <= r["wall_cap_s"] for r in new)
+    assert doc["wall_time_forecast_s"] == pytest.approx(sum(r["wall_s"] for r in new))  # one job: the sum
+    text = CliRunner().invoke(main, args)
+    assert text.exit_code == 0 and "16 runs, 13 to run (3 done)" in text.output and "the first queue only" in text.output
+    assert before == sorted(p.relative_to(case).as_posix() for p in case.rglob("*"))  # nothing written
+    bad = CliRunner().invoke(main, [*args[:3], "kohesion", *args[4:]])
+    assert bad.exit_code == 2 and "--candidates" in bad.output and "Traceback" not in bad.output

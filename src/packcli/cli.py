@@ -375,16 +375,27 @@ def synth(case, truth, noise, seed, out_path, observables, mixtures, repose_mixt
 @measurements_option
 @click.option("-o", "--out", "out_dir", type=click.Path(file_okay=False), help="Output folder.")
 @timeout_option
+@click.option("--dry-run", is_flag=True,
+              help="Run nothing: price the model's and every candidate's probe runs (the least the diagnosis costs).")
 @json_option
 @interruptible
 @handle_errors
 def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_replicates, jobs, measurement_files, out_dir,
-                 timeout_s, as_json):
+                 timeout_s, dry_run, as_json):
     """Which physical effect is the model missing? Runs each candidate effect at its probe strength
     (cached), fits the residual as a multiple of each response, ranks them; bar chart and JSON."""
     from .loop.diagnose import format_diagnosis, to_document
-    from .workflows import run_diagnose
+    from .workflows import run_diagnose, run_dry_diagnose
 
+    if dry_run:
+        _, plan = run_dry_diagnose(case, model_name, resolution=resolution, candidates=candidates, jobs=jobs,
+                                   replicates=replicates, measurement_files=list(measurement_files) or None,
+                                   timeout_s=timeout_s)
+        _print_dry_run(plan, as_json)
+        if not as_json:
+            click.echo("the first queue only: a probe whose response is unresolved runs again with more replicates "
+                       "(--max-replicates) and the best candidates at other strengths, as the first queue's numbers decide")
+        return
     _, d, out = run_diagnose(case, model_name, resolution=resolution, candidates=candidates, jobs=jobs,
                              replicates=replicates, measurement_files=list(measurement_files) or None,
                              out_dir=out_dir, max_replicates=max_replicates, timeout_s=timeout_s)
@@ -629,15 +640,20 @@ def _print_dry_run(plan, as_json: bool):
                "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
                "wall_time_cap_s": plan.wall_cap_s, "particle_steps": plan.particle_steps,
                "runs": [{**asdict(f), "cached": f.run_id in plan.cached, "timed_out": f.run_id in plan.timed_out,
-                         "adopted_from": plan.adopted.get(f.run_id)} for f in plan.forecasts]})
+                         "adopted_from": plan.adopted.get(f.run_id),
+                         **({"model": plan.models[f.run_id]} if plan.models else {})} for f in plan.forecasts]})
         return
-    click.echo(f"{'run':<34} {'particles':>9} {'steps':>9} {'cap':>9} {'forecast':>10} {'at most':>10}  basis")
+    # a queue of several models (diagnose --dry-run): whose run each is, first
+    def whose(f):
+        return f"{plan.models[f.run_id][:40]:<40} " if plan.models else ""
+    click.echo((f"{'model':<40} " if plan.models else "")
+               + f"{'run':<34} {'particles':>9} {'steps':>9} {'cap':>9} {'forecast':>10} {'at most':>10}  basis")
     for f in plan.forecasts:
         done = f.run_id in plan.cached or f.run_id in plan.adopted
         shown = (("timed out" if f.run_id in plan.timed_out else "cached") if f.run_id in plan.cached
                  else "adopted" if done else _seconds(f.wall_s))
         basis = f"the same deck's run of {plan.adopted[f.run_id]}" if f.run_id in plan.adopted else f.basis
-        click.echo(f"{f.run_id[:34]:<34} {f.particles:>9} {f.steps:>9.3g} {f.steps_cap:>9.3g} "
+        click.echo(f"{whose(f)}{f.run_id[:34]:<34} {f.particles:>9} {f.steps:>9.3g} {f.steps_cap:>9.3g} "
                    f"{shown:>10} {'' if done else _seconds(f.wall_cap_s):>10}  "
                    f"{basis}")
     killed = (f", {len(plan.timed_out)} of them killed by a --timeout no longer than this one: a longer one runs them "

@@ -284,6 +284,15 @@ def run_diagnose(case_path, model="baseline", *, resolution="quick", candidates=
     return case, d, out
 
 
+def run_dry_diagnose(case_path, model="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
+                     measurement_files=None, timeout_s=RUN_TIMEOUT_S):
+    from .loop.diagnose import diagnose_dry_run
+
+    case = load_case(case_path, measurement_files)
+    return case, diagnose_dry_run(case, model, resolution=resolution, candidates=candidates, jobs=jobs,
+                                  replicates=replicates, timeout_s=timeout_s)
+
+
 def run_calibrate(case_path, model, effects, on, *, resolution="quick", jobs=1, max_evals=None, replicates=None,
                   bounds=None, measurement_files=None, timeout_s=RUN_TIMEOUT_S):
     from . import ledger as _ledger

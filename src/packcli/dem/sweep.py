@@ -76,6 +76,7 @@ class DryRun:
     size_spread: str | None = None  # size_spread_summary of the plan
     # run_id -> the other model whose finished run of the same deck the sweep would take
     adopted: dict = field(default_factory=dict)
+    models: dict = field(default_factory=dict)  # run_id -> its model, in a queue of several (dry_run_queue)
 
     @property
     def to_run(self):
@@ -217,6 +218,36 @@ def dry_run(case, experiments, mixtures=None, *, resolution="default", replicate
                 adopted[r.run_id] = src.parent.parent.parent.name  # <model>/<resolution>/runs/<run_id>
     return DryRun(folder, [prices[r.run_id] for r in rendered], convergence_summary(rendered), done, p, why,
                   int(jobs), timed_out, size_spread_summary(rendered), adopted)
+
+
+def dry_run_queue(case, requests, *, resolution="default", replicates=None, jobs=1, timeout_s=RUN_TIMEOUT_S,
+                  seed_offset=0) -> DryRun:
+    """Price a queue of several models' sweeps (run_queue's ``requests``) before it runs: each
+    model's runs as its own dry run prices them (its recorded speeds, its cached and adopted runs),
+    a deck two requests share once (the queue runs it once), all on one pool of ``jobs``."""
+    parts = [(model, dry_run(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
+                             settings=settings, model=model, seed_offset=seed_offset, timeout_s=timeout_s))
+             for settings, model, experiments, mixtures in requests]
+    if not parts:
+        raise InputError("nothing to price", field="requests")
+    first = parts[0][1]
+    out = DryRun(case.results_dir() / "dem", [], None, set(), first.probe, first.probe_error, int(jobs))
+    notes = {"convergence": [], "size_spread": []}
+    for model, part in parts:
+        for f in part.forecasts:
+            if f.run_id in out.models:
+                continue  # the same deck in an earlier request: one run
+            out.forecasts.append(f)
+            out.models[f.run_id] = model
+        out.cached |= part.cached
+        out.timed_out |= part.timed_out
+        out.adopted.update({k: v for k, v in part.adopted.items() if k not in out.adopted})
+        for key in notes:
+            if getattr(part, key) and getattr(part, key) not in notes[key]:
+                notes[key].append(getattr(part, key))
+    out.convergence = "\n".join(notes["convergence"]) or None
+    out.size_spread = "\n".join(notes["size_spread"]) or None
+    return out
 
 
 def run_sweep(case, experiments=("tap",), mixtures=None, *, resolution="default", replicates=None, jobs=1, mpi=1,

@@ -49,7 +49,7 @@ from ..dem import RUN_TIMEOUT_S
 from ..dem.runner import what_runs_ended_in
 from ..errors import CalculationFailed, InputError
 from ..observables import OBSERVABLES, RATIO_OF_TWO
-from .predict import plan_of, predict, prefetch
+from .predict import plan_of, predict, prefetch, queue_requests
 
 DEM_OBSERVABLES = tuple(MEASURED_BY)  # what the loop's runs predict
 COLLINEAR = 0.95
@@ -352,10 +352,10 @@ def _resolved_on_evidence(entry) -> bool:
     return bool(set(entry["evidence"]) & set(entry["resolved_at"])) or not entry["evidence"]
 
 
-def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
-             max_replicates=MAX_REPLICATES, timeout_s=RUN_TIMEOUT_S):
+def diagnosis_inputs(case, model_name, candidates):
+    """(the model, the candidates' names, the measured points to diagnose with, the outcomes to
+    judge the verdict by), or an InputError naming what is wrong."""
     from ..dem.models import load_model
-    from ..dem.sweep import RESOLUTIONS
     from ..effects import EFFECTS
 
     base = load_model(case, model_name)
@@ -368,6 +368,36 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(MEASURED_BY))]
     if meas.empty:
         raise InputError(f"no measured {', '.join(MEASURED_BY)} to diagnose with", field="measurements")
+    return base, names, meas, outcomes
+
+
+def probe_requests(base, names, meas) -> list:
+    """(settings, name, plan) of the model and of these candidates' probes, on the measured points."""
+    from ..effects import EFFECTS
+
+    return [(base.settings, base.name, plan_of(meas))] + [(s, name, plan_of(meas)) for n in names
+                                                          for s, name in probe_models(EFFECTS[n], base)]
+
+
+def diagnose_dry_run(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
+                     timeout_s=RUN_TIMEOUT_S):
+    """The diagnosis's first queue (the model's and every candidate's probe runs) priced before
+    anything runs (dem/sweep.py dry_run_queue): the least the diagnosis costs. Probes whose response
+    is unresolved run again with more replicates, and the best candidates at other strengths
+    (check_linearity); those depend on what the first queue measures."""
+    from ..dem.sweep import dry_run_queue
+
+    base, names, meas, _ = diagnosis_inputs(case, model_name, candidates)
+    return dry_run_queue(case, queue_requests(case, probe_requests(base, names, meas)), resolution=resolution,
+                         replicates=replicates, jobs=jobs, timeout_s=timeout_s)
+
+
+def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None, jobs=1, replicates=None,
+             max_replicates=MAX_REPLICATES, timeout_s=RUN_TIMEOUT_S):
+    from ..dem.sweep import RESOLUTIONS
+    from ..effects import EFFECTS
+
+    base, names, meas, outcomes = diagnosis_inputs(case, model_name, candidates)
 
     def run_with(k):
         def run(settings, name, plan):
@@ -381,9 +411,8 @@ def diagnose(case, model_name="baseline", *, resolution="quick", candidates=None
     base_reps = start
     def queue_runs(effect_names, k):
         """The model's and these candidates' probe runs at k replicates, in one queue."""
-        return prefetch(case, [(base.settings, base.name, plan_of(meas))]
-                        + [(s, name, plan_of(meas)) for n in effect_names for s, name in probe_models(EFFECTS[n], base)],
-                        resolution=resolution, jobs=jobs, replicates=k, timeout_s=timeout_s)
+        return prefetch(case, probe_requests(base, effect_names, meas), resolution=resolution, jobs=jobs,
+                        replicates=k, timeout_s=timeout_s)
 
     # every run known before any runs, in one queue, the dearest first (issue #14: one candidate's
     # sweep after another left a core idle while each waited for its slowest run)

@@ -59,10 +59,16 @@ def prefetch(case, requests, *, resolution: str, jobs: int, replicates, timeout_
     """Run (or find cached) several models' plans as one queue, the dearest run first
     (dem/sweep.py run_queue): ``requests`` are (settings, name, plan); predict then finds them
     cached. Returns the queue's result (how busy the cores were)."""
+    return run_queue(case, queue_requests(case, requests), resolution=resolution, replicates=replicates, jobs=jobs,
+                     timeout_s=timeout_s)
+
+
+def queue_requests(case, requests) -> list:
+    """(settings, name, plan) requests as run_queue's (settings, name, [experiment], mixtures),
+    one per experiment, in the case's order of mixtures."""
     order = list(case.mixtures)
-    expanded = [(settings, name, [exp], sorted(plan[exp], key=order.index)) for settings, name, plan in requests
-                for exp in sorted(plan, key=list(EXPERIMENTS).index)]
-    return run_queue(case, expanded, resolution=resolution, replicates=replicates, jobs=jobs, timeout_s=timeout_s)
+    return [(settings, name, [exp], sorted(plan[exp], key=order.index)) for settings, name, plan in requests
+            for exp in sorted(plan, key=list(EXPERIMENTS).index)]
 
 
 def predict(case, settings, name: str, plan: dict, *, resolution: str, jobs: int, replicates,
