@@ -298,10 +298,11 @@ def history(case, out, as_json):
     if df.empty:
         click.echo(f"{c.id}: the ledger is empty (every packcli compare adds to it)")
         return
-    click.echo(f"{'#':>3} {'created':<25} {'model':<28} {'observable':<11} {'subset':<11} {'n':>3} {'RMSE':>8}")
+    width = max(len("model"), *(len(m) for m in df.model))  # whole names: DEM models differ at the end
+    click.echo(f"{'#':>3} {'created':<25} {'model':<{width}} {'observable':<11} {'subset':<11} {'n':>3} {'RMSE':>8}")
     for r in df.itertuples():
         unit = "pt" if r.unit == "percentage points" else r.unit
-        click.echo(f"{r.entry:>3} {r.created:<25} {r.model[:28]:<28} {r.observable:<11} {r.subset:<11} {r.n:>3} "
+        click.echo(f"{r.entry:>3} {r.created:<25} {r.model:<{width}} {r.observable:<11} {r.subset:<11} {r.n:>3} "
                    f"{r.rmse:>6.2f} {unit}")
     click.echo(f"wrote {fig}")
 
