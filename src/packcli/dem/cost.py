@@ -13,10 +13,10 @@
   (packcli/dem/probe/case.toml, ~1,400 spheres, cut after PROBE_CHUNKS chunks), run once per
   machine, binary and MPI size and cached (PACKCLI_CACHE_DIR, else $XDG_CACHE_HOME/packcli, else
   ~/.cache/packcli). A probe on a busy machine prices every later forecast slow: delete the cache
-  file to measure again. The probe's one-size spheres run 2-3.5x faster per sphere than the paper
-  case's beds, so once a case has recorded HISTORY_MIN runs of an experiment (of the sweep's model,
-  else of any), their median speed replaces the probe's (speed_history); the start-up stays the
-  probe's.
+  file to measure again. The probe's one-size spheres run 1.3-3.8x (median 2.3x) faster per
+  sphere than the paper case's beds, so once a case has recorded HISTORY_MIN runs of an
+  experiment (of the sweep's model, else of any), their median speed replaces the probe's
+  (speed_history); the start-up stays the probe's.
 * A sweep's wall time: the runs packed onto ``jobs`` slots, largest first (LPT scheduling).
 
 Measured forecast against measured wall time: benchmarks/forecast_check.py (fresh sweeps) and
@@ -168,8 +168,8 @@ def work_history(case, skip: str | None = None) -> dict:
 
 def speed_history(case, model_folder: str, skip: str | None = None) -> dict:
     """experiment -> (the measured particle-steps per second of loop time of recorded runs, whose).
-    The probe's one-size spheres run 2-3.5x faster per sphere than the paper case's beds (a wide
-    PSD's neighbour lists, clumps of spheres: benchmarks/forecast_hindcast.py), so a case's own
+    The probe's one-size spheres run 1.3-3.8x faster per sphere than the paper case's beds (a
+    wide PSD's neighbour lists, clumps of spheres: benchmarks/forecast_hindcast.py), so a case's own
     speeds replace it: the model's runs of the experiment once there are HISTORY_MIN (its deck's
     sizes, shapes and contact model), else the case's runs of it (each run once: a deck another
     model took is one run), else none."""

@@ -224,12 +224,11 @@ def dry_run_queue(case, requests, *, resolution="default", replicates=None, jobs
                   seed_offset=0) -> DryRun:
     """Price a queue of several models' sweeps (run_queue's ``requests``) before it runs: each
     model's runs as its own dry run prices them (its recorded speeds, its cached and adopted runs),
-    a deck two requests share once (the queue runs it once), all on one pool of ``jobs``."""
+    a deck two requests share once (the queue runs it once), all on one pool of ``jobs``. At least
+    one request (the first's probe is the queue's)."""
     parts = [(model, dry_run(case, experiments, mixtures, resolution=resolution, replicates=replicates, jobs=jobs,
                              settings=settings, model=model, seed_offset=seed_offset, timeout_s=timeout_s))
              for settings, model, experiments, mixtures in requests]
-    if not parts:
-        raise InputError("nothing to price", field="requests")
     first = parts[0][1]
     out = DryRun(case.results_dir() / "dem", [], None, set(), first.probe, first.probe_error, int(jobs))
     notes = {"convergence": [], "size_spread": []}
