@@ -57,12 +57,11 @@ def main():
         seen.add(run)
         rendered = as_rendered(run, meta)
         history = work_history(case, skip=run)
-        at_probe = forecast(rendered, history, p)
-        at_history = forecast(rendered, history, p, speed_history(case, model, skip=run))
+        speeds = speed_history(case, model, skip=run)
+        at_probe, at_history = forecast(rendered, history, p), forecast(rendered, history, p, speeds)
         rows.append(dict(model=model, run=run[:22], particles=meta["estimated_particles"],
                          wall_s=float(st["wall_time_s"]), probe_s=at_probe.wall_s, history_s=at_history.wall_s,
-                         speeds="probe" if at_history.wall_s == at_probe.wall_s
-                         else at_history.basis.rsplit("runs ", 1)[-1]))
+                         speeds=speeds[meta["experiment"]][1] if meta["experiment"] in speeds else "probe"))
     if not rows:
         sys.exit(f"{args.case}: no recorded runs")
     df = pd.DataFrame(rows)
