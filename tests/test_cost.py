@@ -83,10 +83,11 @@ def test_speeds_come_from_the_models_own_runs_then_the_cases_and_price_the_secon
     _record(tmp_path, "spheres", "tap-0", "tap", 1e7, 10.0)  # the rods' tap-0 taken by another model: one run
     _record(tmp_path, "spheres", "tap-9", "tap", 9e7, 10.0)
     _record(tmp_path, "rods", "heap-0", "repose", 5e7, 10.0)
-    _record(tmp_path, "rods", "heap-1", "repose", 5e7, 10.0, status="crashed")  # did no whole work: not a speed
+    _record(tmp_path, "rods", "heap-1", "repose", 5e7, 10.0)
+    _record(tmp_path, "rods", "heap-2", "repose", 5e7, 10.0, status="crashed")  # did no whole work: not a speed
     own = speed_history(case, "rods")
     assert sorted(own["tap"][0]) == [1e6, 2e6, 4e6] and own["tap"][1] == "of the model"
-    assert "repose" not in own  # one heap of the case: not yet
+    assert "repose" not in own  # two heaps that ran through, not three: not yet
     # two runs of its own: the case's, each run once (tap-0 is one run in two folders)
     assert speed_history(case, "spheres")["tap"] == ([1e6, 2e6, 4e6, 9e6], "of the case")
     # a hindcast leaves a run out: the rods have two of their own left, so the case's three others
