@@ -86,3 +86,29 @@ def test_residual_sign_and_z(paper_case):
     assert r.residual == pytest.approx(0.7202 - 0.6106)
     assert r.z == pytest.approx((0.7202 - 0.6106) / 0.005)
     assert "|z|>2" in r.flag
+
+
+def test_the_committed_paper_loop_points_give_the_papers_own_rmses_and_agree_with_table2():
+    """docs/results/paper-loop.csv, the loop's points that the README's table quotes, read by
+    benchmarks/paper_loop_table.py: the paper's two models come out at the paper's RMSEs and
+    optima (its section 3: EDEM 2.95 at 5:3, Desmond 7.7 at 6:2), every model's measured column is
+    Table 2 and every residual is measured - predicted, so the DEM models' RMSEs that the script
+    prints rest on the rows compare wrote."""
+    import sys
+
+    import pandas as pd
+
+    sys.path.insert(0, str(PAPER_CASE.parents[1] / "benchmarks"))
+    from paper_loop_table import loop_table
+
+    points = pd.read_csv(PAPER_CASE.parents[1] / "docs" / "results" / "paper-loop.csv", dtype={"mixture": str})
+    taps = points[points.observable == "tap_pf"]
+    assert all(100 * r.measured == pytest.approx(TABLE2_PF[r.mixture], abs=0.01) for r in taps.itertuples())
+    assert (taps.measured - taps.predicted - taps.residual).abs().max() < 1e-5
+    table = loop_table(points).set_index("model")
+    assert table.loc["table:edem", "rmse_points"] == pytest.approx(2.95, abs=0.03)
+    assert table.loc["table:desmond", "rmse_points"] == pytest.approx(7.7, abs=0.05)
+    assert (table.loc["table:edem", "optimum"], table.loc["table:desmond", "optimum"]) == ("5:3", "6:2")
+    # a model with fewer beds is set beside the references over its own beds only
+    part = table[table.beds < 9]
+    assert len(part) and (part.edem_rmse_same_beds.notna()).all() and (part.missing != "").all()
