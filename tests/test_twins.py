@@ -16,7 +16,7 @@ pytestmark = pytest.mark.liggghts
 TRUTH_STRENGTH = {"cohesion": 6e4}
 TWINS = {
     # hidden effect: (truth model file, calibrate on, validate on)
-    "cohesion": ("[effects.cohesion]\ncohesion_energy_density = 6e4\n", "bulk_pf", ("tap_pf", "repose_deg")),
+    "cohesion": ("[effects.cohesion]\ncohesion_energy_density = 6e4\n", "bulk_pf", ("tap_pf",)),
 }
 # The same-code rolling twin (rolling 0.4, calibrated on repose_deg) gave way to the independent
 # twins (tests/test_independent_twins.py: rolling by epsd2 against the cdt candidate), which ask
@@ -36,17 +36,20 @@ def twin_case(shared_twin_case):
 # cohesion explains 96 % (90-100 %), implied 6.3e4 J/m3, and is calibrated on the poured beds to
 # 6.5e4 +- 0.3e4 for 6e4; the RMS of residual/sigma falls 5.0 -> 0.45 on the calibration points
 # and 5.2 -> 0.49 on the validation's (the tap PFs 6.3 -> 0.7 points RMSE). The truth's heaps at
-# this strength do not settle within the case's 1 s cap on that plate (not_settled, so no angle
-# is measured and the validation is the tapped beds); on the 16-diameter plate they formed, and
-# the 0:1 heap missed by 8.5 deg after against 0.5 before (a heap of a few hundred spheres,
-# docs/results/heap-plate-size.csv). The halving the mission asks holds on these points.
+# this strength do not settle within the case's 1 s cap on that plate (not_settled: no angle is
+# measured, the validation is the tapped beds), so the truth pours none: its two heaps ran to the
+# cap for nothing, 71 % of the test's LIGGGHTS time (benchmarks/suite_runs.py). On the 16-diameter
+# plate they formed, and the 0:1 heap missed by 8.5 deg after against 0.5 before (a heap of a few
+# hundred spheres, docs/results/heap-plate-size.csv). The halving the mission asks holds on these points.
 @pytest.mark.parametrize("hidden", list(TWINS))
 def test_hidden_effect_is_found_and_recovered(twin_case, runner, hidden):
     _, cal_on, validate_on = TWINS[hidden]
     data = twin_case / f"synth_same_{hidden}.csv"
     res = runner.invoke(main, ["synth", str(twin_case), "--truth", f"same_{hidden}", "--seed", "5", "-o", str(data),
-                               "--mixtures", "1:0,1:1,0:1", "--repose-mixtures", "1:0,0:1", "--jobs", "2"])
+                               "--mixtures", "1:0,1:1,0:1", "--observables", "tap_pf,bulk_pf", "--jobs", "2"])
     assert res.exit_code == 0, res.output + str(res.stderr)
+    rows = [l.split(",") for l in data.read_text().splitlines() if l and not l.startswith(("#", "mixture,"))]
+    assert {r[1] for r in rows} == {cal_on, *validate_on} and len(rows) == 3 * len({cal_on, *validate_on}), rows
     candidates = "cohesion,rolling_resistance"
     res = runner.invoke(main, ["diagnose", str(twin_case), "--measurements", str(data), "--candidates", candidates,
                                "--jobs", "2", "--json"])
