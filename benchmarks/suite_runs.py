@@ -3,7 +3,8 @@ temporary folder, by test folder, experiment and how it ended.
 
 Why: the suite is over its 15-minute budget and is mostly LIGGGHTS (README, Tests). A run's
 status.json records its wall time, LIGGGHTS' own loop time (the rest is start-up, dumps and
-packcli's analysis), whether every stage settled, and its particle-steps; this adds them up, so a
+packcli's analysis), whether every stage settled, and its particle-steps (the work, whatever else
+the machine was doing: seconds beside other jobs are not comparable); this adds them up, so a
 cut can be aimed at the runs that cost most, or at those that ran to a cap and gave no number.
 
     python -m pytest -m liggghts --basetemp=/tmp/suite
@@ -57,6 +58,7 @@ def summary(runs: pd.DataFrame) -> pd.DataFrame:
     runs = runs.assign(unsettled_wall_s=runs.wall_s.where((runs.not_settled != "") | (runs.failure != ""), 0.0))
     g = runs.groupby(["test_folder", "experiment"]).agg(
         runs=("run_id", "size"), wall_s=("wall_s", "sum"), loop_s=("loop_s", "sum"),
+        mega_particle_steps=("particle_steps", lambda x: x.sum() / 1e6),
         unsettled_wall_s=("unsettled_wall_s", "sum"), max_wall_s=("wall_s", "max")).reset_index()
     return g.sort_values("wall_s", ascending=False)
 
