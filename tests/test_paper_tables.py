@@ -7,7 +7,7 @@ from packcli.compare import compare
 from packcli.models.desmond import desmond_packing_fraction
 from packcli.models.registry import parse_model
 
-from conftest import PAPER_CASE
+from conftest import PAPER_CASE, ROOT
 
 # Table 2 PF column [%] and Table 3 PF column [%] of the paper, typed in again here on purpose
 TABLE2_PF = {"8:0": 72.02, "7:1": 72.61, "6:2": 73.47, "5:3": 73.86, "4:4": 73.47, "3:5": 72.04,
@@ -88,20 +88,18 @@ def test_residual_sign_and_z(paper_case):
     assert "|z|>2" in r.flag
 
 
-def test_the_committed_paper_loop_points_give_the_papers_own_rmses_and_agree_with_table2():
+def test_the_committed_paper_loop_points_give_the_papers_own_rmses_and_agree_with_table2(monkeypatch):
     """docs/results/paper-loop.csv, the loop's points that the README's table quotes, read by
     benchmarks/paper_loop_table.py: the paper's two models come out at the paper's RMSEs and
     optima (its section 3: EDEM 2.95 at 5:3, Desmond 7.7 at 6:2), every model's measured column is
     Table 2 and every residual is measured - predicted, so the DEM models' RMSEs that the script
     prints rest on the rows compare wrote."""
-    import sys
-
     import pandas as pd
 
-    sys.path.insert(0, str(PAPER_CASE.parents[1] / "benchmarks"))
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
     from paper_loop_table import loop_table
 
-    points = pd.read_csv(PAPER_CASE.parents[1] / "docs" / "results" / "paper-loop.csv", dtype={"mixture": str})
+    points = pd.read_csv(ROOT / "docs" / "results" / "paper-loop.csv", dtype={"mixture": str})
     taps = points[points.observable == "tap_pf"]
     assert all(100 * r.measured == pytest.approx(TABLE2_PF[r.mixture], abs=0.01) for r in taps.itertuples())
     assert (taps.measured - taps.predicted - taps.residual).abs().max() < 1e-5

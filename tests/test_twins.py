@@ -44,12 +44,13 @@ def twin_case(shared_twin_case):
 @pytest.mark.parametrize("hidden", list(TWINS))
 def test_hidden_effect_is_found_and_recovered(twin_case, runner, hidden):
     _, cal_on, validate_on = TWINS[hidden]
+    observables = (*validate_on, cal_on)  # in this order: synth draws the noise in it (as measured)
     data = twin_case / f"synth_same_{hidden}.csv"
     res = runner.invoke(main, ["synth", str(twin_case), "--truth", f"same_{hidden}", "--seed", "5", "-o", str(data),
-                               "--mixtures", "1:0,1:1,0:1", "--observables", "tap_pf,bulk_pf", "--jobs", "2"])
+                               "--mixtures", "1:0,1:1,0:1", "--observables", ",".join(observables), "--jobs", "2"])
     assert res.exit_code == 0, res.output + str(res.stderr)
     rows = [l.split(",") for l in data.read_text().splitlines() if l and not l.startswith(("#", "mixture,"))]
-    assert {r[1] for r in rows} == {cal_on, *validate_on} and len(rows) == 3 * len({cal_on, *validate_on}), rows
+    assert {r[1] for r in rows} == set(observables) and len(rows) == 3 * len(observables), rows
     candidates = "cohesion,rolling_resistance"
     res = runner.invoke(main, ["diagnose", str(twin_case), "--measurements", str(data), "--candidates", candidates,
                                "--jobs", "2", "--json"])
