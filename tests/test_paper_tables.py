@@ -107,6 +107,12 @@ def test_the_committed_paper_loop_points_give_the_papers_own_rmses_and_agree_wit
     assert table.loc["table:edem", "rmse_points"] == pytest.approx(2.95, abs=0.03)
     assert table.loc["table:desmond", "rmse_points"] == pytest.approx(7.7, abs=0.05)
     assert (table.loc["table:edem", "optimum"], table.loc["table:desmond", "optimum"]) == ("5:3", "6:2")
-    # a model with fewer beds is set beside the references over its own beds only
+    # a model with fewer beds is set beside the references over its own beds only: EDEM's RMSE over
+    # those beds, worked out here from the EDEM rows themselves
+    edem = taps[taps.model == "table:edem"].set_index("mixture")
     part = table[table.beds < 9]
-    assert len(part) and (part.edem_rmse_same_beds.notna()).all() and (part.missing != "").all()
+    assert len(part)
+    for model, row in part.iterrows():
+        beds = taps[taps.model == model].mixture
+        r = 100 * (edem.loc[beds, "measured"] - edem.loc[beds, "predicted"])
+        assert row.edem_rmse_same_beds == pytest.approx(float((r**2).mean() ** 0.5), rel=1e-9), model

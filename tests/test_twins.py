@@ -38,7 +38,7 @@ def twin_case(shared_twin_case):
 # and 5.2 -> 0.49 on the validation's (the tap PFs 6.3 -> 0.7 points RMSE). The truth's heaps at
 # this strength do not settle within the case's 1 s cap on that plate (not_settled: no angle is
 # measured, the validation is the tapped beds), so the truth pours none: its two heaps ran to the
-# cap for nothing, 71 % of the test's LIGGGHTS time (benchmarks/suite_runs.py). On the 16-diameter
+# cap for nothing, 225 of 411 s of its runs (benchmarks/suite_runs.py). On the 16-diameter
 # plate they formed, and the 0:1 heap missed by 8.5 deg after against 0.5 before (a heap of a few
 # hundred spheres, docs/results/heap-plate-size.csv). The halving the mission asks holds on these points.
 @pytest.mark.parametrize("hidden", list(TWINS))
