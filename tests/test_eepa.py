@@ -11,13 +11,14 @@ from packcli.dem.render import render
 from packcli.dem.setup import build_setup
 from packcli.effects import EFFECTS
 from packcli.effects.adhesion_eepa import (VISCOUS_RESTITUTION, damping_over_hertz_at_rest, deck_surface_energy,
-                                           deck_values, plastic_restitution, plasticity_ratio_for)
+                                           deck_values, eepa_damping, hertz_damping, plastic_restitution,
+                                           plasticity_ratio_for)
 
 from conftest import DEM_CASE
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from eepa_rebound import rebound  # noqa: E402  (one sphere on a wall in LIGGGHTS)
+from eepa_rebound import DENSITY, MODULUS, POISSON, rebound, resting_decay  # noqa: E402  (one sphere on a wall in LIGGGHTS)
 
 
 def test_plastic_restitution_limits_and_trend():
@@ -134,6 +135,24 @@ def test_eepa_damps_a_resting_contact_as_the_hertz_baseline():
     # the damping constant grows with the written value's |ln e|, the Hertz one with the overlap
     assert damping_over_hertz_at_rest(0.999, 0.5, 95e-6, 6280.0, 5e6, 0.3) < 0.1
 
+
+
+@pytest.mark.liggghts
+@pytest.mark.parametrize("diameter", [1.9e-4, 1.5e-3])  # the paper case's S and coarse L deck spheres
+def test_liggghts_damps_a_resting_contact_as_the_formulas_say(tmp_path, liggghts, diameter):
+    # one sphere resting on a wall, nudged: its oscillation decays at gamma / 2m, which checks both
+    # damping formulas damping_over_hertz_at_rest is made of against LIGGGHTS itself, and the
+    # resting overlap against k1 d^1.5 = the weight
+    hertz = resting_decay(tmp_path, written=0.5, diameter=diameter, model="hertz")
+    m, k1, overlap = hertz["m_eff"], hertz["k1"], hertz["expected_overlap"]
+    assert hertz["overlap"] == pytest.approx(overlap, rel=1e-3)
+    assert hertz["decay_rate"] == pytest.approx(hertz_damping(0.5, m, k1, overlap) / (2 * m), rel=0.01)
+    for written in (VISCOUS_RESTITUTION, 0.999):
+        eepa = resting_decay(tmp_path, written=written, diameter=diameter)
+        assert eepa["overlap"] == pytest.approx(overlap, rel=1e-3)
+        assert eepa["decay_rate"] == pytest.approx(eepa_damping(written, m, k1) / (2 * m), rel=0.01)
+        assert eepa["decay_rate"] / hertz["decay_rate"] == pytest.approx(
+            damping_over_hertz_at_rest(written, 0.5, diameter / 2, DENSITY, MODULUS, POISSON, on_wall=True), rel=0.01)
 
 @pytest.mark.liggghts
 def test_adhesive_powder_packs_looser_and_arches_the_funnel(dem_runs):

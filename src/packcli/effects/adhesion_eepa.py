@@ -120,31 +120,49 @@ def deck_surface_energy(surface_energy: float, size_scale: float) -> float:
     return surface_energy * size_scale**2
 
 
+def contact_constants(radius: float, density: float, E: float, nu: float, on_wall: bool = False):
+    """(m_eff, k1) of a contact between two equal spheres of this radius, or of one sphere and a
+    flat wall of the same material (``on_wall``: the wall's mass and radius infinite), as LIGGGHTS
+    forms them: k1 = 4/3 Y* sqrt(R*), the Hertz and EEPA loading constant (N/m^1.5)."""
+    mass = density * 4.0 / 3.0 * math.pi * radius**3
+    m_eff, r_eff = (mass, radius) if on_wall else (0.5 * mass, 0.5 * radius)
+    y_eff = E / (2.0 * (1.0 - nu * nu))
+    return m_eff, 4.0 / 3.0 * y_eff * math.sqrt(r_eff)
+
+
+def eepa_damping(written: float, m_eff: float, k1: float) -> float:
+    """LIGGGHTS' edinburgh damping constant (normal_model_edinburgh.h): k1 taken as a linear
+    stiffness, so one constant for every overlap."""
+    return math.sqrt(4.0 * m_eff * k1 / (1.0 + (math.pi / math.log(written)) ** 2))
+
+
+def hertz_damping(restitution: float, m_eff: float, k1: float, overlap: float) -> float:
+    """LIGGGHTS' Hertz damping constant at this overlap (normal_model_hertz.h): 2 sqrt(5/6) beta
+    sqrt(S_n m_eff), S_n = 2 Y* sqrt(R* overlap) = 1.5 k1 sqrt(overlap)."""
+    beta = -math.log(restitution) / math.hypot(math.log(restitution), math.pi)
+    return 2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(1.5 * k1 * math.sqrt(overlap) * m_eff)
+
+
+def resting_overlap(k1: float, load: float) -> float:
+    """The overlap at which the loading branch k1 d^1.5 carries ``load`` (no adhesion)."""
+    return (load / k1) ** (2.0 / 3.0)
+
+
 def damping_time(radius: float, density: float, E: float, nu: float, viscous_restitution: float) -> float:
     """m_eff / gamma_n of LIGGGHTS' edinburgh model for two equal spheres of this radius."""
-    m_eff = 0.5 * density * 4.0 / 3.0 * math.pi * radius**3
-    y_eff = E / (2.0 * (1.0 - nu * nu))
-    kn = 4.0 / 3.0 * y_eff * math.sqrt(0.5 * radius)
-    ln_e = math.log(viscous_restitution)
-    gamma = math.sqrt(4.0 * m_eff * kn / (1.0 + (math.pi / ln_e) ** 2))
-    return m_eff / gamma
+    m_eff, k1 = contact_constants(radius, density, E, nu)
+    return m_eff / eepa_damping(viscous_restitution, m_eff, k1)
 
 
 def damping_over_hertz_at_rest(written: float, restitution: float, radius: float, density: float, E: float,
-                               nu: float, g: float = 9.81) -> float:
+                               nu: float, g: float = 9.81, on_wall: bool = False) -> float:
     """EEPA's damping constant for ``written`` over the Hertz baseline's (LIGGGHTS ``model hertz``
-    at the case's ``restitution``) for two equal spheres pressed together by one's weight."""
-    m_eff = 0.5 * density * 4.0 / 3.0 * math.pi * radius**3
-    y_eff = E / (2.0 * (1.0 - nu * nu))
-    r_eff = 0.5 * radius
-    k1 = 4.0 / 3.0 * y_eff * math.sqrt(r_eff)
-    overlap = (2.0 * m_eff * g / k1) ** (2.0 / 3.0)  # Hertz: k1 d^1.5 = the weight of one sphere
-    beta = -math.log(restitution) / math.hypot(math.log(restitution), math.pi)
-    s_n = 2.0 * y_eff * math.sqrt(r_eff * overlap)
-    hertz = 2.0 * math.sqrt(5.0 / 6.0) * beta * math.sqrt(s_n * m_eff)  # LIGGGHTS normal_model_hertz.h
-    ln_w = math.log(written)
-    eepa = math.sqrt(4.0 * m_eff * k1 / (1.0 + (math.pi / ln_w) ** 2))  # normal_model_edinburgh.h
-    return eepa / hertz
+    at the case's ``restitution``) for two equal spheres pressed together by one's weight, or
+    (``on_wall``) one sphere resting on a wall."""
+    m_eff, k1 = contact_constants(radius, density, E, nu, on_wall)
+    weight = density * 4.0 / 3.0 * math.pi * radius**3 * g
+    overlap = resting_overlap(k1, weight)
+    return eepa_damping(written, m_eff, k1) / hertz_damping(restitution, m_eff, k1, overlap)
 
 
 def deck_values(restitution: float, surface_energy: float, size_scale: float) -> dict:
