@@ -39,7 +39,7 @@ from packcli.dem.experiments import EXPERIMENTS, MEASURED_BY  # noqa: E402
 from packcli.dem.profile import Profile  # noqa: E402
 from packcli.dem.render import render  # noqa: E402
 from packcli.dem.setup import build_setup  # noqa: E402
-from packcli.effects import EFFECTS  # noqa: E402
+from packcli.effects import EFFECTS, effect  # noqa: E402
 from packcli.errors import InputError  # noqa: E402
 from tables import print_and_write, run_largest_first  # noqa: E402
 
@@ -105,10 +105,12 @@ def parse_effects(ap, effects_json: str) -> dict:
         ap.error("--effects: must be a JSON object of effect -> its parameters")
     out = {}
     for name, values in given.items():
-        if name not in EFFECTS:
-            ap.error(f"--effects: {name!r} is not an effect ({', '.join(EFFECTS)})")
         try:
-            out[name] = EFFECTS[name].validate(values)
+            eff = effect(name, field="--effects")
+        except InputError as exc:
+            ap.error(str(exc))
+        try:
+            out[name] = eff.validate(values)
         except (InputError, TypeError, ValueError) as exc:
             ap.error(f"--effects: {name}: {exc}")
     return out

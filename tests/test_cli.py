@@ -119,6 +119,8 @@ def test_magnetic_command(runner):
     (["compare", str(PAPER_CASE), "--model", "lpm:f=0.5/5/1"], "makes the interaction function leave 0..1"),
     (["compare", str(PAPER_CASE), "--model", "cpm:K=nan"], "K must be between"),
     (["compare", str(PAPER_CASE), "--model", "table:edem,wall_mm=inf"], "wall_mm must be between"),
+    (["calibrate", str(PAPER_CASE), "--add", "glue", "--on", "repose_deg"], "--add: unknown effect 'glue'"),
+    (["diagnose", str(PAPER_CASE), "--candidates", "shape,glue"], "--candidates: unknown effect 'glue'"),
 ])
 def test_error_paths_one_line_exit_2(runner, tmp_path, args, expect):
     if args[0] == "compare":

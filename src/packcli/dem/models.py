@@ -58,7 +58,7 @@ def model_path(case, name: str) -> Path:
 
 
 def load_model(case, name: str = "baseline") -> ModelFile:
-    from ..effects import EFFECTS
+    from ..effects import effect
 
     check_model_name(name)
     path = model_path(case, name)
@@ -82,9 +82,7 @@ def load_model(case, name: str = "baseline") -> ModelFile:
     effects = {}
     for ename, values, fld in v.named_tables(v.get_table(raw, "effects", file=f, field="", default={}), "effects",
                                              file=f):
-        if ename not in EFFECTS:
-            raise InputError(f"unknown effect {ename!r} (known: {', '.join(EFFECTS)})", file=f, field=fld)
-        eff = EFFECTS[ename]
+        eff = effect(ename, file=f, field=fld)
         effects[ename] = eff.validate(values, file=f, field="effects")
         settings = eff.apply(settings, effects[ename])
     try:  # effects that need different models of one term of the contact line cannot be combined

@@ -5,6 +5,7 @@ package and the effect's own template fragment names an effect.
 
 from __future__ import annotations
 
+from ..errors import InputError
 from .adhesion_eepa import ADHESION_EEPA
 from .base import Effect, Pair, Parameter
 from .coarse_rods import COARSE_RODS
@@ -21,4 +22,13 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in (COHESION, ADHESION_EEPA, ROLLI
                                                  WALL_ROLLING_RESISTANCE, WALL_ADHESION, PSD_WIDTH, PSD_TAILS,
                                                  SHAPE, COARSE_RODS, FINE_RODS, PARTICLE_FRICTION)}
 
-__all__ = ["EFFECTS", "Effect", "Pair", "Parameter"]
+
+
+def effect(name: str, *, field: str, file=None) -> Effect:
+    """The registered effect ``name``, or an InputError naming the field and the known effects."""
+    if name not in EFFECTS:
+        raise InputError(f"unknown effect {name!r} (known: {', '.join(EFFECTS)})", file=file, field=field)
+    return EFFECTS[name]
+
+
+__all__ = ["EFFECTS", "Effect", "Pair", "Parameter", "effect"]

@@ -106,7 +106,7 @@ def chi2_of(cal, pred) -> tuple[float, int]:
 
 def _request(case, model_name, effect_names, on, bounds):
     """The checked calibration request: ([(effect, its parameter, bounds)], base model, measurements)."""
-    from ..effects import EFFECTS
+    from ..effects import effect
 
     base = load_model(case, model_name)
     if bounds is not None and len(effect_names) > 1:
@@ -114,9 +114,7 @@ def _request(case, model_name, effect_names, on, bounds):
                          "(probe/30 to 10 x probe, inside its physical range)", field="--bounds")
     fitted = []
     for name in effect_names:
-        if name not in EFFECTS:
-            raise InputError(f"unknown effect {name!r} (known: {', '.join(EFFECTS)})", field="--add")
-        eff = EFFECTS[name]
+        eff = effect(name, field="--add")
         p = eff.parameters[0]
         if p.integer:
             raise InputError(f"{name}'s {p.name} is a count, not a continuous parameter: compare models with "

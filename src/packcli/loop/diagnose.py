@@ -356,13 +356,12 @@ def diagnosis_inputs(case, model_name, candidates):
     """(the model, the candidates' names, the measured points to diagnose with, the outcomes to
     judge the verdict by), or an InputError naming what is wrong."""
     from ..dem.models import load_model
-    from ..effects import EFFECTS
+    from ..effects import EFFECTS, effect
 
     base = load_model(case, model_name)
     names = list(candidates) if candidates else [e for e in EFFECTS if e not in base.effects]
     for n in names:
-        if n not in EFFECTS:
-            raise InputError(f"unknown effect {n!r} (known: {', '.join(EFFECTS)})", field="--candidates")
+        effect(n, field="--candidates")
     meas = case.measurements
     outcomes = meas[(meas.outcome.astype(str) != "") & meas.observable.isin(list(MEASURED_BY))]
     meas = meas[(meas.outcome.astype(str) == "") & meas.observable.isin(list(MEASURED_BY))]
