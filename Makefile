@@ -95,7 +95,7 @@ loop: install
 
 # What `make loop` would run, priced and not run (every DEM step with a dry run; the steps run one
 # after another, so their forecasts add). The diagnoses price their first queue, the least they
-# cost; calibrate has no dry run (its sweeps follow each other's answers).
+# cost; calibrate prices its first sweep and the others at its price (their values follow its answer).
 loop-cost: install
 	packcli sweep $(CASE) $(DEM_OPTS) --dry-run
 	packcli diagnose $(CASE) --measurements $(CASE)/subsets/pure_powders_tap.csv --candidates $(DIAGNOSE_CANDIDATES) \
@@ -110,7 +110,7 @@ loop-cost: install
 	packcli sweep $(CASE) --model $(S_MODEL) --experiments tap --mixtures $(S_MIXTURES) $(DEM_OPTS) --timeout 14400 --dry-run
 	packcli sweep $(CASE) --model $(S_L_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400 --dry-run
 	packcli sweep $(CASE) --model $(S_L_ROD_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400 --dry-run
-	@echo "not priced: packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg (no dry run; see the README)"
+	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS) --dry-run
 
 demo: analytic dem
 

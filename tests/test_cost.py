@@ -231,6 +231,34 @@ def test_dry_run_after_the_sweep_knows_what_is_done_and_learns_from_it(priced, d
     assert all("/s, 3 runs of the model" in r["basis"] for r in new)
 
 
+
+@pytest.mark.liggghts
+def test_calibration_dry_run_adds_up_its_sweeps_and_writes_nothing(priced):
+    from click.testing import CliRunner
+
+    case, _, _, _, _, swept = priced
+    assert swept.exit_code == 0, swept.output
+    before_listing = sorted(p.relative_to(case).as_posix() for p in case.rglob("*"))
+    args = ["calibrate", str(case), "--add", "cohesion", "--on", "repose_deg", "--bounds", "1e4,5e5",
+            "--max-evals", "4", "--resolution", "quick", "--replicates", "1", "--dry-run"]
+    text = CliRunner().invoke(main, args)
+    assert text.exit_code == 0, text.output
+    assert "calibration: up to 4 sweeps for the fit" in text.output
+    doc = json.loads(CliRunner().invoke(main, [*args, "--json"]).output)
+    assert sorted(p.relative_to(case).as_posix() for p in case.rglob("*")) == before_listing
+    first, before, validation = doc["first"], doc["before"], doc["validation"]
+    # the fit's first sweep: the one measured angle (0:1), at scipy's first point of the log-space bounds
+    assert [(r["experiment"], r["mixture"]) for r in first["runs"]] == [("repose", "0:1")]
+    assert doc["first_values"]["cohesion.cohesion_energy_density"] == pytest.approx(
+        10 ** (4 + 0.5 * (3 - 5**0.5) * math.log10(50)))
+    # the model itself on every measured point: the sweep's three tap runs are done, priced at nothing
+    assert sorted(r["cached"] for r in before["runs"]) == [False, True, True, True]
+    assert all(not r["cached"] and r["experiment"] == "tap" for r in validation["runs"]) and len(validation["runs"]) == 3
+    assert doc["evaluation_forecast_s"] == pytest.approx(first["runs"][0]["wall_s"])
+    assert doc["wall_time_forecast_s"] == pytest.approx(first["wall_time_forecast_s"] + 3 * doc["evaluation_forecast_s"]
+                                                        + before["wall_time_forecast_s"]
+                                                        + validation["wall_time_forecast_s"])
+
 def test_dry_run_without_liggghts_still_counts(tmp_path, monkeypatch):
     from click.testing import CliRunner
     from conftest import DEM_CASE

@@ -594,3 +594,62 @@ def test_every_observable_the_dem_predicts_has_what_the_loop_needs_of_it():
         o = OBSERVABLES[name]
         assert o.phrase and o.typical_sigma > 0 and name in noise
         assert name in EXPERIMENTS[experiment].observables or name in diag_mod.RATIO_OF_TWO
+
+
+# ---------------------------------------------------------------- calibrate --dry-run
+@pytest.mark.parametrize("effects, bounds", [(["cohesion"], (1e4, 5e5)), (["cohesion", "rolling_resistance"], None)])
+def test_calibration_dry_run_prices_the_sweeps_calibrate_makes(case, monkeypatch, effects, bounds):
+    # a stand-in for the DEM records every sweep calibrate asks for; the dry run must price the
+    # fit's first sweep at the values the optimiser really starts from (scipy's first point, the
+    # joint fit's middle of the box), the model itself on every point, and the calibrated model on
+    # the points not calibrated on
+    calls = []
+
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
+        calls.append((name, settings, {e: sorted(m) for e, m in plan.items()}))
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
+        r = settings.effects.get("rolling_resistance", {}).get("coefficient", 0.0)
+        pred = {(m, "repose_deg"): (10.0 + 17.0 * k / 2e5 + 20 * r, 0.5) for m in plan.get("repose", [])}
+        pred.update({(m, "tap_pf"): (0.60 - 1e-8 * k, 0.005) for m in plan.get("tap", [])})
+        return pred, _Res()
+
+    monkeypatch.setattr(cal_mod, "predict", fake_sweep)
+    on = ["repose_deg"] if len(effects) == 1 else ["repose_deg", "tap_pf"]
+    plan = cal_mod.calibrate_dry_run(case, "baseline", effects, on, bounds=bounds, max_evals=6)
+    assert not calls and not case.results_dir().exists()  # nothing run, nothing written
+    cal_mod.calibrate(case, "baseline", effects, on, bounds=bounds, max_evals=6)
+    (first_name, first_settings, first_plan), *_ = calls
+    for key, value in plan.first_values.items():
+        eff, par = key.split(".")
+        assert first_settings.effects[eff][par] == pytest.approx(value, rel=1e-12)
+    assert {plan.first.models[f.run_id] for f in plan.first.forecasts} == {first_name}
+    def points(dry):
+        return sorted((f.experiment, f.mixture) for f in dry.forecasts)
+
+    def plan_points(p, leave_out=None):
+        return sorted((e, m) for e, ms in p.items() for m in ms if m not in (leave_out or {}).get(e, []))
+
+    assert points(plan.first) == plan_points(first_plan)
+    # after the fit: the model itself on every measured point, then the calibrated model's sweep,
+    # whose calibration points are the best evaluation's runs (taken, not run again)
+    before, after = calls[-2], calls[-1]
+    assert {plan.before.models[f.run_id] for f in plan.before.forecasts} == {before[0]} == {"baseline"}
+    assert points(plan.before) == plan_points(before[2])
+    assert {plan.validation.models[f.run_id] for f in plan.validation.forecasts} <= {after[0]}
+    assert points(plan.validation) == plan_points(after[2], leave_out=first_plan)
+    assert plan.evaluations == 6 and len(calls) - 2 <= plan.evaluations
+
+
+def test_calibration_dry_run_first_point_is_scipys():
+    from scipy.optimize import minimize_scalar
+
+    seen = []
+
+    def f(u):
+        seen.append(u)
+        raise StopIteration
+
+    with pytest.raises(StopIteration):
+        minimize_scalar(f, bounds=(math.log10(2e-4), math.log10(2e-3)), method="bounded")
+    fitted = [(None, None, (2e-4, 2e-3))]
+    assert cal_mod.first_values(fitted) == [pytest.approx(10.0 ** seen[0], rel=1e-12)]

@@ -423,16 +423,26 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_repli
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True)
 @measurements_option
 @timeout_option
+@click.option("--dry-run", is_flag=True,
+              help="Run nothing: price the first sweep, the fit's others at its price, and the sweeps before and "
+                   "after.")
+@json_option
 @interruptible
 @handle_errors
 def calibrate_cmd(case, model_name, effects, on, resolution, replicates, max_evals, bounds, jobs, measurement_files,
-                  timeout_s):
+                  timeout_s, dry_run, as_json):
     """Fit added effects on chosen observables over real DEM runs (several together: with their
     uncertainties and correlation), write the new model file, and report calibration and
     validation errors apart."""
     from .loop.calibrate import format_calibration
-    from .workflows import run_calibrate
+    from .workflows import run_calibrate, run_dry_calibrate
 
+    if dry_run:
+        _, plan = run_dry_calibrate(case, model_name, effects, on, resolution=resolution, jobs=jobs,
+                                    max_evals=max_evals, replicates=replicates, bounds=bounds,
+                                    measurement_files=list(measurement_files) or None, timeout_s=timeout_s)
+        _print_calibration_plan(plan, as_json)
+        return
     _, c = run_calibrate(case, model_name, effects, on,
                          resolution=resolution, jobs=jobs, max_evals=max_evals, replicates=replicates,
                          bounds=bounds, measurement_files=list(measurement_files) or None, timeout_s=timeout_s)
@@ -631,18 +641,46 @@ def _seconds(s) -> str:
     return f"{s / 60:.3g} min" if s < 7200 else f"{s / 3600:.3g} h"
 
 
-def _print_dry_run(plan, as_json: bool):
+def _dry_run_document(plan) -> dict:
     from dataclasses import asdict
 
     p = plan.probe
+    return {"folder": str(plan.folder), "jobs": plan.jobs, "probe": asdict(p) if p else None,
+            "convergence": plan.convergence, "size_spread": plan.size_spread,
+            "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
+            "wall_time_cap_s": plan.wall_cap_s, "particle_steps": plan.particle_steps,
+            "runs": [{**asdict(f), "cached": f.run_id in plan.cached, "timed_out": f.run_id in plan.timed_out,
+                      "adopted_from": plan.adopted.get(f.run_id),
+                      **({"model": plan.models[f.run_id]} if plan.models else {})} for f in plan.forecasts]}
+
+
+def _print_calibration_plan(plan, as_json: bool):
+    stages = (("first", "the fit's first sweep, on the calibration points", plan.first),
+              ("before", "the model itself, on every measured point", plan.before),
+              ("validation", "the calibrated model, on the other measured points (at the first sweep's values)",
+               plan.validation))
     if as_json:
-        _dump({"folder": str(plan.folder), "jobs": plan.jobs, "probe": asdict(p) if p else None,
-               "convergence": plan.convergence, "size_spread": plan.size_spread,
-               "probe_error": plan.probe_error, "wall_time_forecast_s": plan.wall_s,
-               "wall_time_cap_s": plan.wall_cap_s, "particle_steps": plan.particle_steps,
-               "runs": [{**asdict(f), "cached": f.run_id in plan.cached, "timed_out": f.run_id in plan.timed_out,
-                         "adopted_from": plan.adopted.get(f.run_id),
-                         **({"model": plan.models[f.run_id]} if plan.models else {})} for f in plan.forecasts]})
+        _dump({"evaluations": plan.evaluations, "first_values": plan.first_values,
+               "evaluation_forecast_s": plan.evaluation_s, "wall_time_forecast_s": plan.wall_s,
+               **{key: _dry_run_document(d) for key, _, d in stages}})
+        return
+    values = ", ".join(f"{k} = {v:.4g}" for k, v in plan.first_values.items())
+    for key, title, d in stages:
+        click.echo(f"{title}{' (' + values + ')' if key == 'first' else ''}:")
+        if d.forecasts:
+            _print_dry_run(d, False)
+        else:
+            click.echo("  none")
+    click.echo(f"calibration: up to {plan.evaluations} sweeps for the fit, each priced as the first "
+               f"({_seconds(plan.evaluation_s)}; the others' values depend on what it measures, and a value that "
+               f"arches a funnel or slows a heap changes its own price), then the two sweeps above: about "
+               f"{_seconds(plan.wall_s)} in all on {plan.first.jobs} job(s)")
+
+
+def _print_dry_run(plan, as_json: bool):
+    p = plan.probe
+    if as_json:
+        _dump(_dry_run_document(plan))
         return
     # a queue of several models (diagnose --dry-run): whose run each is, first
     def whose(f):

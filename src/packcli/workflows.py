@@ -293,6 +293,15 @@ def run_dry_diagnose(case_path, model="baseline", *, resolution="quick", candida
                                   replicates=replicates, timeout_s=timeout_s)
 
 
+def run_dry_calibrate(case_path, model, effects, on, *, resolution="quick", jobs=1, max_evals=None, replicates=None,
+                      bounds=None, measurement_files=None, timeout_s=RUN_TIMEOUT_S):
+    from .loop.calibrate import calibrate_dry_run
+
+    case = load_case(case_path, measurement_files)
+    return case, calibrate_dry_run(case, model, effects, on, resolution=resolution, jobs=jobs, bounds=bounds,
+                                   max_evals=max_evals, replicates=replicates, timeout_s=timeout_s)
+
+
 def run_calibrate(case_path, model, effects, on, *, resolution="quick", jobs=1, max_evals=None, replicates=None,
                   bounds=None, measurement_files=None, timeout_s=RUN_TIMEOUT_S):
     from . import ledger as _ledger

@@ -43,7 +43,8 @@ from ..dem.models import load_model, write_model
 from ..dem import RUN_TIMEOUT_S
 from ..errors import CalculationFailed, InputError
 from ..observables import display
-from .predict import plan_of, predict
+from ..dem.sweep import DryRun
+from .predict import plan_of, predict, queue_requests
 
 MISSING_PENALTY = 1e6  # chi^2 added per calibration point without a number
 
@@ -145,6 +146,98 @@ def _request(case, model_name, effect_names, on, bounds):
 
 
 JACOBIAN_STEP = 0.15  # decades: the joint fit's finite-difference step (x1.41; see the module docstring)
+# where scipy's bounded Brent method (minimize_scalar, method="bounded") makes its first evaluation:
+# the golden-section point of the interval, here in log10 of the parameter
+GOLDEN_SECTION = 0.5 * (3.0 - math.sqrt(5.0))
+
+
+def evaluations_allowed(fitted, max_evals) -> int:
+    """The most DEM sweeps the fit spends (max_evals, or the default for this many effects)."""
+    n = int(max_evals or (8 if len(fitted) == 1 else 4 * len(fitted) + 1))
+    return max(n, len(fitted) + 2) if len(fitted) > 1 else n  # a point, its Jacobian and one step at least
+
+
+def settings_at(base, fitted, xs):
+    """The base model's settings with each fitted effect at its value in ``xs``."""
+    s = base.settings
+    for (eff, p, _), x in zip(fitted, xs):
+        s = eff.apply(s, eff.validate({p.name: float(x)}))
+    return s
+
+
+def evaluation_name(base, fitted, xs) -> str:
+    """The model name an evaluation's sweep runs under (its folder of runs)."""
+    return base.name + "+" + "+".join(f"{eff.name}={x:.6g}" for (eff, _, _), x in zip(fitted, xs))
+
+
+def calibrated_name(base, effect_names) -> str:
+    return f"{base.name}_{'_'.join(effect_names)}"
+
+
+def first_values(fitted) -> list:
+    """The values of the fit's first sweep: the bounded Brent method's first point in log space
+    (one effect), the middle of the log-space box (several: fit_jointly starts there)."""
+    los = [math.log10(b[0]) for _, _, b in fitted]
+    his = [math.log10(b[1]) for _, _, b in fitted]
+    if len(fitted) == 1:
+        return [10.0 ** (los[0] + GOLDEN_SECTION * (his[0] - los[0]))]
+    return [10.0 ** ((lo + hi) / 2) for lo, hi in zip(los, his)]
+
+
+@dataclass
+class CalibrationPlan:
+    """What a calibration will run and cost, before it runs: its first sweep exactly, the others
+    priced as that one's runs (their values depend on what it measures), then the model's own
+    sweep of every measured point and the calibrated model's of the points not calibrated on
+    (those it is calibrated on are the best evaluation's, taken from it), at the first values as
+    a stand-in for the fitted ones."""
+
+    evaluations: int  # the most sweeps the fit spends
+    first_values: dict  # "effect.parameter" -> the first sweep's value
+    first: object  # DryRun of the first sweep (the calibration points)
+    before: object  # DryRun of the model itself on every measured point
+    validation: object  # DryRun of the calibrated model on the other measured points
+
+    @property
+    def evaluation_s(self) -> float | None:
+        """One evaluation's forecast: the first sweep's runs, cached or not."""
+        from ..dem.cost import makespan
+
+        f = self.first
+        return None if f.probe is None else makespan([r.wall_s for r in f.forecasts], f.jobs)
+
+    @property
+    def wall_s(self) -> float | None:
+        """The whole calibration: the first sweep as it stands (what is cached costs nothing), the
+        other evaluations at the first's price, then the two sweeps over the measured points."""
+        parts = [self.first.wall_s, self.evaluation_s, self.before.wall_s, self.validation.wall_s]
+        if any(x is None for x in parts):
+            return None
+        return parts[0] + (self.evaluations - 1) * parts[1] + parts[2] + parts[3]
+
+
+def calibrate_dry_run(case, model_name, effect_names, on, *, resolution="quick", jobs=1, bounds=None, max_evals=None,
+                      replicates=None, timeout_s=RUN_TIMEOUT_S) -> CalibrationPlan:
+    """Price a calibration before anything runs (dem/sweep.py dry_run_queue; nothing is written)."""
+    from ..dem.sweep import dry_run_queue
+
+    on = list(on)
+    effect_names = [effect_names] if isinstance(effect_names, str) else list(effect_names)
+    fitted, base, meas = _request(case, model_name, effect_names, on, bounds)
+    xs = first_values(fitted)
+    at_first = settings_at(base, fitted, xs)
+    kw = dict(resolution=resolution, replicates=replicates, jobs=jobs, timeout_s=timeout_s)
+    calibrated, others = meas[meas.observable.isin(on)], meas[~meas.observable.isin(on)]
+    first = dry_run_queue(case, queue_requests(case, [(at_first, evaluation_name(base, fitted, xs),
+                                                        plan_of(calibrated))]), **kw)
+    before = dry_run_queue(case, queue_requests(case, [(base.settings, base.name, plan_of(meas))]), **kw)
+    validation = (dry_run_queue(case, queue_requests(case, [(at_first, calibrated_name(base, effect_names),
+                                                              plan_of(others))]), **kw)
+                  if not others.empty else DryRun(first.folder, [], None, set(), first.probe, first.probe_error,
+                                                  int(jobs)))
+    return CalibrationPlan(evaluations_allowed(fitted, max_evals),
+                           {f"{eff.name}.{p.name}": x for (eff, p, _), x in zip(fitted, xs)}, first, before,
+                           validation)
 
 
 def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1, bounds=None, max_evals=None,
@@ -155,19 +248,11 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
     on = list(on)
     effect_names = [effect_names] if isinstance(effect_names, str) else list(effect_names)
     fitted, base, meas = _request(case, model_name, effect_names, on, bounds)
-    max_evals = int(max_evals or (8 if len(fitted) == 1 else 4 * len(fitted) + 1))
-    if len(fitted) > 1:
-        max_evals = max(max_evals, len(fitted) + 2)  # a point, its Jacobian and one step at least
+    max_evals = evaluations_allowed(fitted, max_evals)
     cal = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable in on]
     val = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable not in on]
     messages, evals = [], []
     names = [p.name for _, p, _ in fitted]
-
-    def settings_at(xs):
-        s = base.settings
-        for (eff, p, _), x in zip(fitted, xs):
-            s = eff.apply(s, eff.validate({p.name: float(x)}))
-        return s
 
     def run(settings, name, plan):
         return predict(case, settings, name, plan, resolution=resolution, jobs=jobs, replicates=replicates,
@@ -175,8 +260,8 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
 
     def evaluate(xs):
         """The calibration points' predictions at parameter values xs (one per effect), recorded."""
-        label = "+".join(f"{eff.name}={x:.6g}" for (eff, _, _), x in zip(fitted, xs))
-        pred, res = run(settings_at(xs), f"{base.name}+{label}", plan_of(meas[meas.observable.isin(on)]))
+        pred, res = run(settings_at(base, fitted, xs), evaluation_name(base, fitted, xs),
+                        plan_of(meas[meas.observable.isin(on)]))
         at = ", ".join(f"{n} = {x:.4g}" for n, x in zip(names, xs))
         for st in res.failed:
             messages.append(f"{at}: run {st.run_id} {st.status} ({st.failure or st.message}); skipped")
@@ -204,7 +289,7 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
     else:  # the sweep the joint fit's surface rates best, not the luckiest single sweep
         best, sigmas = joint_best, joint_sigmas
     results = [Fitted(eff.name, p.name, p.unit, x, sg, b) for (eff, p, b), x, sg in zip(fitted, best, sigmas)]
-    new_name = f"{base.name}_{'_'.join(effect_names)}"
+    new_name = calibrated_name(base, effect_names)
     path = write_model(case, new_name, description=f"{base.name} + {' + '.join(effect_names)} calibrated on "
                        f"{' '.join(on)}",
                        effects={**base.effects, **{f.effect: {f.parameter: f.value} for f in results}},
