@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from frictionless_check import PAPER_CASE, class_rcp, frictionless  # noqa: E402
-from packcli.case.dem_table import MAX_TAPS  # noqa: E402
+from packcli.case.dem_table import MAX_TAPS, STROKE_DIAMETERS  # noqa: E402
 from packcli.case.loader import load_case  # noqa: E402
 from packcli.dem.cost import forecast, probe  # noqa: E402
 from packcli.dem.profile import Profile  # noqa: E402
@@ -79,12 +79,17 @@ def main():
                                              "the plateau rule may stop it before")
     ap.add_argument("--contact", action="append", default=[], metavar="KEY=VALUE",
                     help="a [contact] value for every variant with friction, as in a model file (restitution=0.8)")
+    ap.add_argument("--stroke-fine-diameters", type=float,
+                    help="the tap's stroke in S D50s, as [dem.tap] stroke_fine_diameters (default: the case's, 0.5)")
     ap.add_argument("--csv", help="write the runs here")
     args = ap.parse_args()
     chosen = chosen_variants(ap, args.variants, VARIANTS)
     added = parse_effects(ap, args.effects)
     if args.taps is not None and not 1 <= args.taps <= MAX_TAPS:
         ap.error(f"--taps: must be 1..{MAX_TAPS}")
+    stroke = args.stroke_fine_diameters
+    if stroke is not None and not STROKE_DIAMETERS[0] <= stroke <= STROKE_DIAMETERS[1]:
+        ap.error(f"--stroke-fine-diameters: must be {STROKE_DIAMETERS[0]:g}..{STROKE_DIAMETERS[1]:g}")
     if (added or args.contact) and any(VARIANTS[name][2] == 0.0 for name in chosen):
         ap.error("--effects/--contact: the frictionless pours take none (they are the hard-sphere check)")
     seeds = [int(x) for x in args.seeds.split(",")]
@@ -98,6 +103,8 @@ def main():
             s = with_effects(with_contact_items(ap, s, args.contact, refused=("friction",)), added, ap)
         if args.taps is not None:
             s = dataclasses.replace(s, taps=args.taps)
+        if stroke is not None:
+            s = dataclasses.replace(s, tap_stroke_fine_diameters=stroke)
         for seed in seeds:
             setup = build_setup(case, "8:0", experiment, resolution="quick", seed=seed, settings=s)
             jobs.append((name, seed, setup, render(setup, version)))
@@ -110,7 +117,9 @@ def main():
         pf = r.get("tap_pf", r.get("bulk_pf"))  # a pour's PF where the run did not tap
         rcp = class_rcp(setup)
         rows.append({"variant": name, "effects": json.dumps(added, separators=(",", ":")) if added else "",
-                     **({"contact": " ".join(args.contact)} if args.contact else {}), "seed": seed, "status": st.failure or st.status,
+                     **({"contact": " ".join(args.contact)} if args.contact else {}),
+                     **({"stroke_fine_diameters": stroke} if stroke is not None else {}),
+                     "seed": seed, "status": st.failure or st.status,
                      "particles": r.get("particles"), "bulk_pf": r.get("bulk_pf"), "tap_pf": r.get("tap_pf"),
                      "tap_pf_last": r.get("tap_pf_last"), "taps": r.get("taps"),
                      "plateau_reached": r.get("plateau_reached"), "rcp_classes": round(rcp, 5),

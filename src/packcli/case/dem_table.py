@@ -53,6 +53,9 @@ from ..particles.classes import RULES as CLASS_RULES
 from . import validate as v
 
 
+STROKE_DIAMETERS = (0.01, 500.0)  # the range a stroke in diameters may take ([dem.tap])
+
+
 @dataclass(frozen=True)
 class Resolution:
     name: str
@@ -242,10 +245,11 @@ def parse_dem(tab: dict, *, file) -> DemSettings:
     if "tap_height_mm" in tap:
         upd["tap_height_mm"] = v.get_number(tap, "tap_height_mm", file=f, field="dem.tap", lo=0.001, hi=100.0)
     if "stroke_diameters" in tap:
-        upd["tap_stroke_diameters"] = v.get_number(tap, "stroke_diameters", file=f, field="dem.tap", lo=0.01, hi=500.0)
+        upd["tap_stroke_diameters"] = v.get_number(tap, "stroke_diameters", file=f, field="dem.tap",
+                                                   lo=STROKE_DIAMETERS[0], hi=STROKE_DIAMETERS[1])
     if "stroke_fine_diameters" in tap:
-        upd["tap_stroke_fine_diameters"] = v.get_number(tap, "stroke_fine_diameters", file=f, field="dem.tap", lo=0.01,
-                                                        hi=500.0)
+        upd["tap_stroke_fine_diameters"] = v.get_number(tap, "stroke_fine_diameters", file=f, field="dem.tap",
+                                                        lo=STROKE_DIAMETERS[0], hi=STROKE_DIAMETERS[1])
     if "taps" in tap:
         upd["taps"] = v.get_int(tap, "taps", file=f, field="dem.tap", lo=1, hi=MAX_TAPS)
     if "plateau_window" in tap:
