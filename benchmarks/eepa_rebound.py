@@ -39,8 +39,8 @@ from packcli.effects.adhesion_eepa import (VISCOUS_RESTITUTION, contact_constant
                                            damping_over_hertz_at_rest, plasticity_ratio_for, resting_overlap)
 from tables import print_and_write  # noqa: E402
 
-# one sphere, one wall, the paper case's reduced modulus, Poisson ratio and density; {e} the deck's coefficientRestitution, {k2} the unloading stiffness factor
-# 1 / (1 - plasticity ratio)
+# one sphere, one wall, the paper case's reduced modulus, Poisson ratio and density; {e} the deck's
+# coefficientRestitution, {k2} the unloading stiffness factor 1 / (1 - plasticity ratio)
 MODULUS, POISSON, DENSITY = 5e6, 0.3, 6280.0
 CONTACT = """atom_style granular
 atom_modify map array
@@ -105,7 +105,6 @@ def rebound(workdir, *, plasticity: float, v0: float, written: float = 0.99999, 
     return vz[-1] / v0
 
 
-
 def _run(workdir, deck: str) -> str:
     path = Path(workdir)
     (path / "in.deck").write_text(deck)
@@ -118,14 +117,14 @@ def resting_decay(workdir, *, written: float, diameter: float, model: str = "edi
     decay rate of its small oscillation about the resting overlap, gamma / (2 m) whatever the
     stiffness, and that overlap, measured. ``model = "hertz"`` with ``written`` its restitution."""
     m_eff, k1 = contact_constants(diameter / 2, DENSITY, MODULUS, POISSON, on_wall=True)
-    overlap = resting_overlap(k1, m_eff * 9.81)
+    overlap = resting_overlap(k1, m_eff * 9.81)  # on a wall m_eff is the sphere's mass: its weight
     omega = math.sqrt(1.5 * k1 * math.sqrt(overlap) / m_eff)  # the contact's stiffness at rest
     period = 2 * math.pi / omega
     dt = period / 2000
     every = 20  # 100 samples a period
     v0 = 0.05 * overlap * omega  # an oscillation 5 % of the overlap: the damping at rest, not on the way down
-    deck = RESTING.format(modulus=MODULUS, poisson=POISSON, density=DENSITY, k2=1.0, v0=v0, e=written, d=diameter, z=diameter / 2 - overlap, dt=f"{dt:.6g}",
-                          every=every, steps=8 * 2000, model=model)
+    deck = RESTING.format(modulus=MODULUS, poisson=POISSON, density=DENSITY, k2=1.0, v0=v0, e=written, d=diameter,
+                          z=diameter / 2 - overlap, dt=f"{dt:.6g}", every=every, steps=8 * 2000, model=model)
     rows = re.findall(r"^\s+(\d+)\s+(\S+)\s+(\S+)\s*$", _run(workdir, deck), re.M)
     step, vz, z = (np.array([float(r[i]) for r in rows]) for i in range(3))
     if len(vz) < 400 or abs(vz[0] + v0) > 1e-6 * v0:
@@ -141,6 +140,7 @@ def resting_decay(workdir, *, written: float, diameter: float, model: str = "edi
     rate = -np.polyfit(times[keep], np.log(peaks[keep]), 1)[0]
     return {"decay_rate": rate, "overlap": diameter / 2 - z[-1], "m_eff": m_eff, "k1": k1,
             "expected_overlap": overlap}
+
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -253,7 +253,8 @@ def test_calibration_dry_run_adds_up_its_sweeps_and_writes_nothing(priced):
         10 ** (4 + 0.5 * (3 - 5**0.5) * math.log10(50)))
     # the model itself on every measured point: the sweep's three tap runs are done, priced at nothing
     assert sorted(r["cached"] for r in before["runs"]) == [False, True, True, True]
-    assert all(not r["cached"] and r["experiment"] == "tap" for r in validation["runs"]) and len(validation["runs"]) == 3
+    assert len(validation["runs"]) == 3
+    assert all(not r["cached"] and r["experiment"] == "tap" for r in validation["runs"])
     assert doc["evaluation_forecast_s"] == pytest.approx(first["runs"][0]["wall_s"])
     assert doc["wall_time_forecast_s"] == pytest.approx(first["wall_time_forecast_s"] + 3 * doc["evaluation_forecast_s"]
                                                         + before["wall_time_forecast_s"]
