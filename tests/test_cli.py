@@ -121,6 +121,7 @@ def test_magnetic_command(runner):
     (["compare", str(PAPER_CASE), "--model", "table:edem,wall_mm=inf"], "wall_mm must be between"),
     (["calibrate", str(PAPER_CASE), "--add", "glue", "--on", "repose_deg"], "--add: unknown effect 'glue'"),
     (["diagnose", str(PAPER_CASE), "--candidates", "shape,glue"], "--candidates: unknown effect 'glue'"),
+    (["calibrate", str(PAPER_CASE), "--add", "shape", "--on", "repose_deg", "--json"], "--json: goes with --dry-run"),
 ])
 def test_error_paths_one_line_exit_2(runner, tmp_path, args, expect):
     if args[0] == "compare":

@@ -651,5 +651,4 @@ def test_calibration_dry_run_first_point_is_scipys():
 
     with pytest.raises(StopIteration):
         minimize_scalar(f, bounds=(math.log10(2e-4), math.log10(2e-3)), method="bounded")
-    fitted = [(None, None, (2e-4, 2e-3))]
-    assert cal_mod.first_values(fitted) == [pytest.approx(10.0 ** seen[0], rel=1e-12)]
+    assert cal_mod.first_values([(2e-4, 2e-3)]) == [pytest.approx(10.0 ** seen[0], rel=1e-12)]

@@ -437,6 +437,9 @@ def calibrate_cmd(case, model_name, effects, on, resolution, replicates, max_eva
     from .loop.calibrate import format_calibration
     from .workflows import run_calibrate, run_dry_calibrate
 
+    if as_json and not dry_run:
+        raise PackcliClickError(InputError("goes with --dry-run (a calibration prints its report)",
+                                           field="--json"))
     if dry_run:
         _, plan = run_dry_calibrate(case, model_name, effects, on, resolution=resolution, jobs=jobs,
                                     max_evals=max_evals, replicates=replicates, bounds=bounds,

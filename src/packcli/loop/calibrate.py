@@ -43,6 +43,7 @@ from ..dem.models import load_model, write_model
 from ..dem import RUN_TIMEOUT_S
 from ..errors import CalculationFailed, InputError
 from ..observables import display
+from ..dem.cost import makespan
 from ..dem.sweep import DryRun
 from .predict import plan_of, predict, queue_requests
 
@@ -174,12 +175,13 @@ def calibrated_name(base, effect_names) -> str:
     return f"{base.name}_{'_'.join(effect_names)}"
 
 
-def first_values(fitted) -> list:
-    """The values of the fit's first sweep: the bounded Brent method's first point in log space
-    (one effect), the middle of the log-space box (several: fit_jointly starts there)."""
-    los = [math.log10(b[0]) for _, _, b in fitted]
-    his = [math.log10(b[1]) for _, _, b in fitted]
-    if len(fitted) == 1:
+def first_values(bounds) -> list:
+    """The values of the fit's first sweep, one per (low, high) of ``bounds``: the bounded Brent
+    method's first point in log space (one effect), the middle of the log-space box (several:
+    fit_jointly starts there)."""
+    los = [math.log10(b[0]) for b in bounds]
+    his = [math.log10(b[1]) for b in bounds]
+    if len(bounds) == 1:
         return [10.0 ** (los[0] + GOLDEN_SECTION * (his[0] - los[0]))]
     return [10.0 ** ((lo + hi) / 2) for lo, hi in zip(los, his)]
 
@@ -201,8 +203,6 @@ class CalibrationPlan:
     @property
     def evaluation_s(self) -> float | None:
         """One evaluation's forecast: the first sweep's runs, cached or not."""
-        from ..dem.cost import makespan
-
         f = self.first
         return None if f.probe is None else makespan([r.wall_s for r in f.forecasts], f.jobs)
 
@@ -224,7 +224,7 @@ def calibrate_dry_run(case, model_name, effect_names, on, *, resolution="quick",
     on = list(on)
     effect_names = [effect_names] if isinstance(effect_names, str) else list(effect_names)
     fitted, base, meas = _request(case, model_name, effect_names, on, bounds)
-    xs = first_values(fitted)
+    xs = first_values([b for _, _, b in fitted])
     at_first = settings_at(base, fitted, xs)
     kw = dict(resolution=resolution, replicates=replicates, jobs=jobs, timeout_s=timeout_s)
     calibrated, others = meas[meas.observable.isin(on)], meas[~meas.observable.isin(on)]
@@ -540,7 +540,7 @@ def fit_jointly(bounds, names, cal, evaluate, evals: list, max_evals: int, messa
         lam, vec = np.linalg.eigh(J.T @ J)
         return vec[:, 0], float(s.scatter / math.sqrt(max(lam[0], 1e-12)))
 
-    c = (lo + hi) / 2
+    c = np.log10(first_values(bounds))
     refused = 0
     try:
         for _ in range(FEASIBLE_TRIES):
