@@ -47,6 +47,57 @@ def test_calibration_value_without_a_number_cannot_win(case, monkeypatch):
     assert any("counts as infeasible" in m for m in c.messages)
 
 
+def _rising_heap(k_for_measured):
+    """A stand-in sweep whose 0:1 angle rises with the cohesion and meets the measured 27 deg at
+    k_for_measured J/m3."""
+    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
+        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
+        pred = {}
+        for exp, mixtures in plan.items():
+            for m in mixtures:
+                if exp == "repose":
+                    pred[(m, "repose_deg")] = (10.0 + 17.0 * k / k_for_measured, 0.5)
+                if exp == "tap":
+                    pred[(m, "tap_pf")] = (0.60, 0.005)
+        return pred, _Res()
+    return fake_sweep
+
+
+@pytest.mark.parametrize("k_for_measured, bounds, open_side", [
+    (1e6, (1e4, 5e5), "upper"),  # the angle is still short of the measurement at the top of the bounds
+    (5e3, (1e4, 5e5), "lower"),  # already past it at the bottom
+])
+def test_a_calibration_whose_optimum_lies_beyond_its_bounds_says_so(case, monkeypatch, k_for_measured, bounds,
+                                                                    open_side):
+    monkeypatch.setattr(cal_mod, "predict", _rising_heap(k_for_measured))
+    c = cal_mod.calibrate(case, "baseline", "cohesion", ["repose_deg"], bounds=bounds, max_evals=6)
+    edge = bounds[1] if open_side == "upper" else bounds[0]
+    xs = [e[0][0] for e in c.evaluations]
+    assert c.fitted[0].value == (max(xs) if open_side == "upper" else min(xs))
+    assert math.isnan(c.fitted[0].sigma)  # one flank of chi^2 is no interval about a minimum
+    note = [m for m in c.messages if "not bracketed" in m]
+    assert len(note) == 1 and f"{open_side} bound {edge:g}" in note[0] and "widen --bounds" in note[0]
+    assert "(uncertainty not known)" in cal_mod.format_calibration(c)
+
+
+def test_a_bracketed_calibration_has_an_uncertainty_and_no_bound_note(case, monkeypatch):
+    monkeypatch.setattr(cal_mod, "predict", _rising_heap(1e5))  # the angle meets 27 deg inside 1e4..5e5
+    c = cal_mod.calibrate(case, "baseline", "cohesion", ["repose_deg"], bounds=(1e4, 5e5), max_evals=10)
+    assert c.fitted[0].value == pytest.approx(1e5, rel=0.05)
+    assert 0 < c.fitted[0].sigma < c.fitted[0].value
+    assert not any("not bracketed" in m for m in c.messages)
+
+
+@pytest.mark.parametrize("evals, side", [
+    ([(1.0, 5.0), (2.0, 3.0), (3.0, 1.0)], "upper"),
+    ([(1.0, 1.0), (2.0, 3.0)], "lower"),
+    ([(1.0, 5.0), (2.0, 1.0), (3.0, 2.0)], None),
+    ([(2.0, 1.0)], None),  # one evaluation says nothing about either side
+])
+def test_the_open_side_is_where_no_worse_evaluation_lies_beyond_the_best(evals, side):
+    assert cal_mod.unbracketed_side(evals) == side
+
+
 def test_diagnose_weakens_a_probe_that_arches_the_funnel(case, stand_in_runs):
     monkeypatch = stand_in_runs
     # cohesion at its probe (5e4) arches the funnel; at 0.3 x probe it flows: the repose point is

@@ -285,7 +285,12 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
                                 f"point: {messages[:3]}")
     if len(fitted) == 1:  # the best value evaluated (the optimiser's answer is one)
         best = min(evals, key=lambda e: e[1])[0]
-        sigmas = [_curvature_sigma([(e[0][0], e[1], e[2]) for e in evals], best[0])]
+        open_bound = unbracketed_side([(e[0][0], e[1]) for e in evals])
+        if open_bound is None:
+            sigmas = [_curvature_sigma([(e[0][0], e[1], e[2]) for e in evals], best[0])]
+        else:  # a parabola through one flank is no interval about a minimum
+            sigmas = [float("nan")]
+            messages.append(_unbracketed_message(fitted[0][1], best[0], open_bound, (lo, hi)))
     else:  # the sweep the joint fit's surface rates best, not the luckiest single sweep
         best, sigmas = joint_best, joint_sigmas
     results = [Fitted(eff.name, p.name, p.unit, x, sg, b) for (eff, p, b), x, sg in zip(fitted, best, sigmas)]
@@ -296,7 +301,7 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
                        contact=base.contact, pour=base.pour,
                        comments=[f"written by packcli calibrate: {', '.join(effect_names)} fitted on {', '.join(on)} "
                                  f"at resolution {resolution} ({len(evals)} evaluations)"]
-                       + [f"{f.parameter} = {f.value:.6g} +- {f.sigma:.2g} {f.unit}" for f in results]
+                       + [f"{f.parameter} = {f.value:.6g} {_plus_minus(f.sigma, '+-')}{f.unit}" for f in results]
                        + ([f"correlation {names[0]} ~ {names[1]}: {correlation[0][1]:+.2f}"]
                           if correlation and len(names) == 2 else []))
     # before and after on every measured point: calibration and validation sets apart
@@ -623,6 +628,34 @@ def fit_jointly(bounds, names, cal, evaluate, evals: list, max_evals: int, messa
     return values, [float(xi * (10.0**sd_i - 10.0**-sd_i) / 2) for xi, sd_i in zip(values, sd)], corr.tolist()
 
 
+def unbracketed_side(evals) -> str | None:
+    """'upper' or 'lower' when the best of the evaluations (value, chi^2) is the last one
+    evaluated on that side, i.e. chi^2 never rose again beyond it: the optimum may lie at or
+    past that bound. None when a worse evaluation lies on each side of the best (bracketed),
+    or with fewer than two evaluations."""
+    if len(evals) < 2:
+        return None
+    x_best, chi2_best = min(evals, key=lambda e: e[1])
+    above = [c for x, c in evals if x > x_best]
+    below = [c for x, c in evals if x < x_best]
+    if not above and below:
+        return "upper"
+    if not below and above:
+        return "lower"
+    return None
+
+
+def _unbracketed_message(parameter, best, side, bounds) -> str:
+    lo, hi = bounds
+    edge = hi if side == "upper" else lo
+    at_range = edge == (parameter.hi if side == "upper" else parameter.lo)
+    widen = (f"it is the end of {parameter.name}'s physical range" if at_range else
+             f"widen --bounds past it (the physical range is {parameter.lo:g}..{parameter.hi:g})")
+    return (f"{parameter.name}: the best value {best:.4g} is the {'highest' if side == 'upper' else 'lowest'} "
+            f"evaluated and chi^2 fell towards the {side} bound {edge:g} without rising again: the optimum is "
+            f"not bracketed and may lie at or beyond the bound, so its uncertainty is not known; {widen}")
+
+
 def _curvature_sigma(evals, best):
     """Delta chi^2 = 1 half-width of a parabola (in log10 of the parameter) through the three to
     five evaluations nearest the minimum, turned back into the parameter's unit."""
@@ -639,8 +672,12 @@ def _curvature_sigma(evals, best):
     return float(best * (10.0**du - 10.0**-du) / 2)
 
 
+def _plus_minus(sigma, sign) -> str:
+    return f"{sign} {sigma:.2g} " if math.isfinite(sigma) else "(uncertainty not known) "
+
+
 def format_calibration(c: Calibration) -> str:
-    lines = [f"calibrated {f.effect}: {f.parameter} = {f.value:.4g} ± {f.sigma:.2g} {f.unit} "
+    lines = [f"calibrated {f.effect}: {f.parameter} = {f.value:.4g} {_plus_minus(f.sigma, '±')}{f.unit} "
              f"(bounds {f.bounds[0]:g}..{f.bounds[1]:g})" for f in c.fitted]
     if c.correlation is not None:
         for i, j in ((i, j) for i in range(len(c.fitted)) for j in range(i + 1, len(c.fitted))):
