@@ -160,6 +160,15 @@ def test_missing_model_option_is_a_usage_error(runner):
       "1e4,5e4"], "--bounds: --bounds sets one effect's range; with several effects each searches its own", 2),
     (["calibrate", str(DATA / "dem_case"), "--add", "cohesion,cohesion", "--on", "tap_pf"],
      "'cohesion' is given twice", 2),
+    # seeds at named points: each names an experiment and a mixture of the case, once
+    (["sweep", str(DATA / "dem_case"), "--replicates-at", "pour/0:1=4"], "--replicates-at: unknown experiment 'pour'",
+     2),
+    (["sweep", str(DATA / "dem_case"), "--replicates-at", "repose/2:1=4"], "--replicates-at: '2:1' is not a mixture",
+     2),
+    (["sweep", str(DATA / "dem_case"), "--replicates-at", "repose0:1=4"], "is not EXPERIMENT/MIXTURE=N", 2),
+    (["sweep", str(DATA / "dem_case"), "--replicates-at", "repose/0:1=0"], "with N from 1 to 100", 2),
+    (["calibrate", str(DATA / "dem_case"), "--add", "cohesion", "--on", "repose_deg", "--replicates-at",
+      "repose/0:1=4", "--replicates-at", "repose/0:1=2"], "--replicates-at: repose/0:1 is given twice", 2),
 ])
 def test_dem_command_errors(runner, tmp_path, args, expect, code):
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]

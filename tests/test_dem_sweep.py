@@ -213,3 +213,25 @@ def test_predict_gives_the_plan_s_points_only(swept):
     assert set(table.mixture) == {"1:0", "0:1"}  # the older point is still in the folder's table
     assert {m for m, _ in pred} == {"0:1"} and ("0:1", "tap_pf") in pred
     assert [st.ok for st in runs.runs] == [True]
+
+
+def test_seeds_at_a_named_point_run_there_only_and_reuse_the_first_seeds_run(swept, tmp_path):
+    """--replicates-at tap/0:1=2: a second seed at 0:1 alone (1:0 keeps one), the first seed's run
+    found finished (the same deck under the same run id), and 0:1's row over both seeds."""
+    from click.testing import CliRunner
+
+    case = tmp_path / "case"
+    shutil.copytree(swept[0], case)
+    res = CliRunner().invoke(main, ["sweep", str(case), "--experiments", "tap", "--mixtures", "1:0,0:1",
+                                    "--resolution", "quick", "--replicates-at", "tap/0:1=2", "--quiet", "--json"])
+    assert res.exit_code == 0, res.output
+    folder = case / "results" / "dem" / "baseline" / "quick"
+    runs = pd.read_csv(folder / "runs.csv")
+    assert sorted(runs.mixture) == ["0:1", "0:1", "1:0"] and (runs.status == "finished").all()
+    manifest = json.loads((folder / "manifest.json").read_text())
+    assert sum(not r["cached"] for r in manifest["runs"]) == 1  # only 0:1's second seed ran
+    rows = pd.read_csv(folder / "results.csv").set_index(["mixture", "observable"])
+    assert rows.loc[("0:1", "tap_pf"), "n"] == 2 and rows.loc[("1:0", "tap_pf"), "n"] == 1
+    both = runs[runs.mixture == "0:1"].tap_pf
+    assert rows.loc[("0:1", "tap_pf"), "value"] == pytest.approx(both.mean(), rel=1e-6)
+    assert rows.loc[("0:1", "tap_pf"), "sem"] > 0  # two seeds scatter

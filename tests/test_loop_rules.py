@@ -703,3 +703,28 @@ def test_calibration_dry_run_first_point_is_scipys():
     with pytest.raises(StopIteration):
         minimize_scalar(f, bounds=(math.log10(2e-4), math.log10(2e-3)), method="bounded")
     assert cal_mod.first_values([(2e-4, 2e-3)]) == [pytest.approx(10.0 ** seen[0], rel=1e-12)]
+
+
+def test_seeds_at_named_points_reach_every_sweep_a_calibration_makes_and_its_price(case, monkeypatch):
+    # more seeds at a cheap, noisy calibration point (here the 0:1 heap): every sweep calibrate
+    # asks for carries them, and its dry run prices that many runs there and one elsewhere
+    from packcli.dem.sweep import SeedsPerPoint
+
+    seeds = SeedsPerPoint(1, (("repose", "0:1", 3),))
+    seen = []
+    sweep = _rising_heap(1e5)
+
+    def recording(c, settings, name, plan, *, replicates, **kw):
+        seen.append(replicates)
+        return sweep(c, settings, name, plan, replicates=replicates, **kw)
+
+    monkeypatch.setattr(cal_mod, "predict", recording)
+    cal_mod.calibrate(case, "baseline", "cohesion", ["repose_deg"], bounds=(1e4, 5e5), max_evals=4, replicates=seeds)
+    assert seen and all(r is seeds for r in seen)
+    plan = cal_mod.calibrate_dry_run(case, "baseline", "cohesion", ["repose_deg"], bounds=(1e4, 5e5), max_evals=4,
+                                     replicates=seeds)
+    assert sorted((f.mixture, f.seed) for f in plan.first.forecasts) == [("0:1", 1), ("0:1", 2), ("0:1", 3)]
+    per_point = {}
+    for f in plan.before.forecasts:
+        per_point[(f.experiment, f.mixture)] = per_point.get((f.experiment, f.mixture), 0) + 1
+    assert per_point[("repose", "0:1")] == 3 and {n for p, n in per_point.items() if p != ("repose", "0:1")} == {1}

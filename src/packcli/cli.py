@@ -102,6 +102,48 @@ class CommaList(click.ParamType):
         return items
 
 
+class PointSeeds(click.ParamType):
+    """EXPERIMENT/MIXTURE=N: N seeds at that point (e.g. repose/0:8=8); the names are checked
+    against the case by the library."""
+
+    name = "experiment/mixture=n"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        point, _, n = str(value).rpartition("=")
+        exp, _, mixture = point.partition("/")
+        try:
+            seeds = int(n)
+        except ValueError:
+            seeds = 0
+        if not exp or not mixture or not 1 <= seeds <= 100:
+            self.fail(f"{value!r} is not EXPERIMENT/MIXTURE=N with N from 1 to 100 (e.g. repose/0:8=8)", param, ctx)
+        return (exp, mixture, seeds)
+
+
+def replicates_options(f):
+    """--replicates (seeds per point) and --replicates-at (seeds at named points), given to the
+    command as one ``replicates``: a count, None, or a SeedsPerPoint."""
+    @functools.wraps(f)
+    def wrapper(*args, replicates, replicates_at, **kwargs):
+        if replicates_at:
+            from .dem.sweep import SeedsPerPoint
+
+            points = [(e, m) for e, m, _ in replicates_at]
+            twice = next((p for i, p in enumerate(points) if p in points[:i]), None)
+            if twice is not None:
+                raise PackcliClickError(InputError(f"{'/'.join(twice)} is given twice", field="--replicates-at"))
+            replicates = SeedsPerPoint(replicates, tuple(replicates_at))
+        return f(*args, replicates=replicates, **kwargs)
+
+    wrapper = click.option("--replicates-at", "replicates_at", type=PointSeeds(), multiple=True,
+                           help="EXPERIMENT/MIXTURE=N: N seeds at that point instead (repeatable), e.g. a cheap, "
+                                "noisy heap: repose/0:8=8.")(wrapper)
+    return click.option("--replicates", type=click.IntRange(1, 100), default=None,
+                        help="Seeds per point (default: by resolution).")(wrapper)
+
+
 def timeout_option(f):
     return click.option("--timeout", "timeout_s", type=Seconds(), default=RUN_TIMEOUT_S, show_default=True,
                         help="Wall-clock limit per run, s (a run killed by it is run again only under a longer one).")(f)
@@ -415,7 +457,7 @@ def diagnose_cmd(case, model_name, candidates, resolution, replicates, max_repli
 @click.option("--on", "on", type=CommaList(), required=True,
               help="Comma-separated calibration observables, e.g. repose_deg.")
 @click.option("--resolution", type=RESOLUTION, default="quick", show_default=True)
-@click.option("--replicates", type=click.IntRange(1, 100), default=None)
+@replicates_options
 @click.option("--max-evals", type=click.IntRange(3, 50), default=None,
               help="DEM sweeps for the fit [default: 8 for one effect, 4 per effect + 1 for several].")
 @click.option("--bounds", type=Bounds(), default=None,
@@ -578,7 +620,7 @@ def analyse(folder, as_json):
 @click.option("--jobs", type=click.IntRange(1, 256), default=1, show_default=True, help="Runs at once.")
 @click.option("--mpi", type=click.IntRange(1, 64), default=1, show_default=True, help="MPI ranks per run.")
 @click.option("--resolution", type=RESOLUTION, default="default", show_default=True)
-@click.option("--replicates", type=click.IntRange(1, 100), default=None, help="Seeds per point (default: by resolution).")
+@replicates_options
 @click.option("--force", is_flag=True, help="Rerun finished runs.")
 @timeout_option
 @click.option("--quiet", is_flag=True, help="No progress lines.")

@@ -104,6 +104,41 @@ def sweep_dir(case, model: str, resolution: str) -> Path:
     return case.results_dir() / "dem" / slug(model) / resolution
 
 
+@dataclass(frozen=True)
+class SeedsPerPoint:
+    """Seeds per point where one number for every point would waste runs or leave a cheap, noisy
+    point with one draw (the paper case's quick L heap: ~400 spheres whose angle scatters by +-2.7
+    deg over seeds, at a small part of the S heap's cost). ``at``: (experiment, mixture, seeds)
+    triples; every other point has ``default`` (None: the resolution's)."""
+
+    default: int | None = None
+    at: tuple = ()
+
+    def seeds(self, experiment: str, mixture: str, resolution: str) -> int:
+        for e, m, n in self.at:
+            if (e, m) == (experiment, mixture):
+                return int(n)
+        return self.default or RESOLUTIONS[resolution].replicates
+
+
+def seeds_at(replicates, experiment: str, mixture: str, resolution: str) -> int:
+    """A point's seeds: ``replicates`` is a count, None (the resolution's) or a SeedsPerPoint."""
+    if isinstance(replicates, SeedsPerPoint):
+        return replicates.seeds(experiment, mixture, resolution)
+    return replicates or RESOLUTIONS[resolution].replicates
+
+
+def check_seeds_per_point(case, replicates):
+    """Every point a SeedsPerPoint names is an experiment and a mixture of the case."""
+    if not isinstance(replicates, SeedsPerPoint):
+        return
+    for e, m, _ in replicates.at:
+        experiment(e, field="--replicates-at")
+        if m not in case.mixtures:
+            raise InputError(f"{m!r} is not a mixture of the case ({', '.join(case.mixtures)})",
+                             field="--replicates-at")
+
+
 def plan(case, experiments, mixtures=None, *, resolution="default", replicates=None, mpi=1, settings=None,
          model="baseline", version="unknown", seed_offset=0):
     """Render every run of the sweep (cheap, and it validates everything before anything runs)."""
@@ -117,10 +152,11 @@ def plan(case, experiments, mixtures=None, *, resolution="default", replicates=N
     for m in mixtures or []:
         if m not in case.mixtures:
             raise InputError(f"{m!r} is not a mixture of the case ({', '.join(case.mixtures)})", field="--mixtures")
-    reps = replicates or RESOLUTIONS[resolution].replicates
+    check_seeds_per_point(case, replicates)
     out = []
     for e in experiments:
         for mix in (mixtures or EXPERIMENTS[e].default_mixtures(case)):
+            reps = seeds_at(replicates, e, mix, resolution)
             for seed in range(1 + seed_offset, reps + 1 + seed_offset):
                 setup = build_setup(case, mix, e, resolution=resolution, seed=seed, settings=settings, mpi=mpi)
                 out.append(render(setup, version, model_name=model))
