@@ -107,9 +107,12 @@ def chi2_of(cal, pred) -> tuple[float, int]:
 
 
 def _request(case, model_name, effect_names, on, bounds):
-    """The checked calibration request: ([(effect, its parameter, bounds)], base model, measurements)."""
+    """The checked calibration request: the observables and the effect names as lists (one name
+    or several), [(effect, its parameter, bounds)], the base model and the measurements."""
     from ..effects import effect
 
+    on = list(on)
+    effect_names = [effect_names] if isinstance(effect_names, str) else list(effect_names)
     base = load_model(case, model_name)
     if bounds is not None and len(effect_names) > 1:
         raise InputError("--bounds sets one effect's range; with several effects each searches its own default "
@@ -143,7 +146,7 @@ def _request(case, model_name, effect_names, on, bounds):
     if n_cal < len(fitted):
         raise InputError(f"{len(fitted)} effects need at least {len(fitted)} calibration points; the measured "
                          f"{', '.join(on)} give {n_cal}", field="--on")
-    return fitted, base, meas
+    return on, effect_names, fitted, base, meas
 
 
 JACOBIAN_STEP = 0.15  # decades: the joint fit's finite-difference step (x1.41; see the module docstring)
@@ -221,9 +224,7 @@ def calibrate_dry_run(case, model_name, effect_names, on, *, resolution="quick",
     """Price a calibration before anything runs (dem/sweep.py dry_run_queue; nothing is written)."""
     from ..dem.sweep import dry_run_queue
 
-    on = list(on)
-    effect_names = [effect_names] if isinstance(effect_names, str) else list(effect_names)
-    fitted, base, meas = _request(case, model_name, effect_names, on, bounds)
+    on, effect_names, fitted, base, meas = _request(case, model_name, effect_names, on, bounds)
     xs = first_values([b for _, _, b in fitted])
     at_first = settings_at(base, fitted, xs)
     kw = dict(resolution=resolution, replicates=replicates, jobs=jobs, timeout_s=timeout_s)
@@ -245,9 +246,7 @@ def calibrate(case, model_name, effect_names, on, *, resolution="quick", jobs=1,
     """Fit the parameters of ``effect_names`` (one or several effects, one parameter each) on the
     measured ``on`` observables; max_evals: DEM sweeps for the fit (default 8 for one effect,
     4 per effect and one more for several)."""
-    on = list(on)
-    effect_names = [effect_names] if isinstance(effect_names, str) else list(effect_names)
-    fitted, base, meas = _request(case, model_name, effect_names, on, bounds)
+    on, effect_names, fitted, base, meas = _request(case, model_name, effect_names, on, bounds)
     max_evals = evaluations_allowed(fitted, max_evals)
     cal = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable in on]
     val = [(r.mixture, r.observable, r.value, r.uncertainty) for r in meas.itertuples() if r.observable not in on]
