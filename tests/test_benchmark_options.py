@@ -62,3 +62,36 @@ def test_seed_scatter_refuses_effects_its_case_cannot_combine(tmp_path):
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert "--effects: adhesion_eepa needs rolling epsd2, the case chose rolling cdt" in r.stderr.strip().splitlines()[-1]
     assert not (tmp_path / "work").exists()
+
+
+@pytest.mark.liggghts
+def test_calibration_evals_reads_a_hand_swept_model_beside_the_calibration(tmp_path, liggghts):
+    # a model file that is the base with the effect at one value: its real runs are read with
+    # that value; a model that changes anything else is refused (its runs are no evaluation)
+    import shutil
+
+    from conftest import DEM_CASE
+
+    case = tmp_path / "case"
+    shutil.copytree(DEM_CASE, case)
+    (case / "models").mkdir()
+    (case / "models" / "coh.toml").write_text('[model]\n[effects.cohesion]\ncohesion_energy_density = 2e4\n')
+    (case / "models" / "coh_roll.toml").write_text('[model]\n[effects.cohesion]\ncohesion_energy_density = 2e4\n'
+                                                   '[effects.rolling_resistance]\ncoefficient = 0.1\n')
+    from click.testing import CliRunner
+
+    from packcli.cli import main
+
+    swept = CliRunner().invoke(main, ["sweep", str(case), "--model", "coh", "--experiments", "fill", "--mixtures",
+                                      "1:0", "--resolution", "quick", "--replicates", "2", "--quiet"])
+    assert swept.exit_code == 0, swept.output
+    csv = tmp_path / "evals.csv"
+    res = run("calibration_evals.py", "--case", str(case), "--effect", "cohesion", "--also", "coh", "--csv", str(csv))
+    assert res.returncode == 0, res.stderr
+    import pandas as pd
+
+    rows = pd.read_csv(csv)
+    assert sorted(rows.seed) == [1, 2] and (rows.value == 2e4).all() and (rows.source == "model coh").all()
+    assert (rows.status == "finished").all() and rows.result.between(0.3, 0.74).all()  # poured PFs
+    res = run("calibration_evals.py", "--case", str(case), "--effect", "cohesion", "--also", "coh_roll")
+    assert res.returncode != 0 and "coh_roll is not baseline with cohesion added" in res.stderr
