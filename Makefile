@@ -10,6 +10,9 @@ DIAGNOSE_CANDIDATES ?= psd_width,shape,adhesion_eepa,cohesion,rolling_resistance
 EFFECT ?= adhesion_eepa
 AGAIN_CANDIDATES ?= psd_tails
 HEAP_CANDIDATES ?= adhesion_eepa,particle_friction,rolling_resistance
+# the L heap at quick is ~576 spheres whose angle scatters by ~7 deg over seeds (a no-heap draw among
+# them) at seconds a run: eight of them beside the S heap's seeds (README step 4c)
+CALIBRATE_OPTS ?= --replicates-at repose/0:8=8
 DEM_OPTS = --resolution $(RESOLUTION) --replicates $(REPLICATES) --jobs $(JOBS)
 
 .PHONY: demo test install install-test liggghts analytic dem loop loop-cost
@@ -87,7 +90,7 @@ loop: install
 	packcli sweep $(CASE) --model $(S_MODEL) --experiments tap --mixtures $(S_MIXTURES) $(DEM_OPTS) --timeout 14400
 	packcli sweep $(CASE) --model $(S_L_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400
 	packcli sweep $(CASE) --model $(S_L_ROD_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400
-	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS)
+	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS) $(CALIBRATE_OPTS)
 	packcli compare $(CASE) $(LOOP_MODELS) -o $(OUT)/loop
 	cp $(OUT)/loop/points.csv docs/results/paper-loop.csv
 	packcli history $(CASE)
@@ -110,7 +113,7 @@ loop-cost: install
 	packcli sweep $(CASE) --model $(S_MODEL) --experiments tap --mixtures $(S_MIXTURES) $(DEM_OPTS) --timeout 14400 --dry-run
 	packcli sweep $(CASE) --model $(S_L_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400 --dry-run
 	packcli sweep $(CASE) --model $(S_L_ROD_MODEL) --experiments tap $(DEM_OPTS) --timeout 14400 --dry-run
-	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS) --dry-run
+	packcli calibrate $(CASE) --add $(EFFECT) --on repose_deg $(DEM_OPTS) $(CALIBRATE_OPTS) --dry-run
 
 demo: analytic dem
 
