@@ -180,8 +180,10 @@ def _heap_outcome(tmp_path, heap, edit):
 
 
 def test_a_crater_is_unphysical_and_a_flat_layer_is_no_heap(tmp_path, heap):
-    """A pour makes a heap or spreads flat; it never makes a crater. The heap cut to a cone open
-    upward (its surface rising outward at the heap's own slope) fails the check; the same particles
+    """A pour makes a heap or spreads flat; it never makes a crater that rises to the plate's rim
+    (an adhesive heap may rise around the orifice, its outer flank still falling: that flank is
+    measured, test_repose_analysis.py). The heap cut to a cone open upward (its surface rising
+    outward at the heap's own slope) fails the check; the same particles
     spread as a rippled layer about five diameters deep, whose fitted angle is below zero within
     its sectors' scatter, are no_heap, not `unphysical` (measured before: the test case's 1:0
     heap of rolling 0.1 spread flat, fitted -0.13 deg, and was failed as unphysical)."""

@@ -23,6 +23,20 @@ def test_synthetic_cones(theta):
     assert res["repose_r2"] > 0.99 and res["sectors_fitted"] == 4
 
 
+def test_a_heap_with_a_crater_is_measured_on_its_outer_flank():
+    # a 40 deg cone whose middle is dug out to a 30 deg funnel-shaped hollow (an adhesive heap
+    # that rose around the orifice): the angle is the outer flank's, not a line through both sides
+    x, y, z, r = _cone(40.0)
+    rho = np.hypot(x, y)
+    h0 = 20.0 * math.tan(math.radians(40.0))
+    hollow = z + 0.5 > 0.35 * h0 + rho * math.tan(math.radians(30.0))
+    res = angle_of_repose(x[~hollow], y[~hollow], z[~hollow], r[~hollow], radius=20.0)
+    assert res["repose_deg"] == pytest.approx(40.0, abs=0.7) and res["repose_r2"] > 0.98
+    assert res["heap_crest_radius"] > 3.0 and res["heap_axis_height"] < 0.7 * res["heap_height"]
+    plain = angle_of_repose(*_cone(40.0), radius=20.0)
+    assert plain["heap_crest_radius"] <= 1.0 and plain["heap_axis_height"] > 0.9 * plain["heap_height"]
+
+
 def test_off_centre_heap_is_found_about_its_axis():
     x, y, z, r = _cone(35.0)
     res = angle_of_repose(x + 3.0, y - 2.0, z, r, center=(3.0, -2.0), radius=20.0)

@@ -1,9 +1,9 @@
 """Angle of repose of a heap of spheres.
 
 The heap's surface is the highest particle top (z + r) in each radial bin (and
-azimuthal sectors) about the heap axis; the flank between ``lo`` and ``hi`` of the heap height
-(default 20-80 %, away from the rounded tip and the foot) is fitted with a straight line, one
-per sector. The angle is the mean over sectors, and R^2 says how straight the flank was. Its
+azimuthal sectors) about the heap axis; the flank outward of the crest (the highest bin: the axis
+for a cone), between ``lo`` and ``hi`` of the heap height (default 20-80 %, away from the rounded
+tip and the foot), is fitted with a straight line, one per sector. The angle is the mean over sectors, and R^2 says how straight the flank was. Its
 uncertainty is the larger of two standard errors of that mean: the spread between the sectors,
 and the sectors' own line fits (each slope's SE from its residuals). The spread alone is an SD
 from 2-4 numbers: over six seeds of the test case's cohesive, rolling-resistant heaps (SD 4.8-6.2
@@ -45,7 +45,14 @@ def _fit(m, h, lo, hi):
     if good.sum() < 3:
         return None
     hmax = np.nanmax(h)
-    sel = good & (h >= lo * hmax) & (h <= hi * hmax)
+    band = good & (h >= lo * hmax) & (h <= hi * hmax)
+    # the flank falls outward from the crest: inside it a heap that rose around the orifice (a
+    # crater, measured on the paper case's most adhesive S heap: crest 5.5 mm at 1.6 mm from the
+    # axis, 3.1 mm on it) rises, and mixing the two sides fitted 20.6 deg at R^2 0.56. A surface
+    # that rises to the rim has no outer flank: the whole band is fitted, and its angle below
+    # zero fails the physical check (dem/experiments/repose.py)
+    outer = band & (m >= m[int(np.nanargmax(h))])
+    sel = outer if outer.sum() >= 3 else band
     if sel.sum() < 3:
         return None
     A = np.column_stack([m[sel], np.ones(sel.sum())])
@@ -75,6 +82,7 @@ def angle_of_repose(x, y, z, r, *, center=(0.0, 0.0), radius: float, bin_width: 
     between = float(angles.std(ddof=1) / math.sqrt(len(angles))) if len(angles) > 1 else float("nan")
     fit = float(math.sqrt(np.mean([f[3] ** 2 for f in good]) / len(good)))
     _, whole = heap_profile(x, y, z, r, center=center, radius=radius, bin_width=bw, sectors=1, floor=floor)
+    crest = int(np.nanargmax(whole[0]))
     return {
         "repose_deg": float(angles.mean()),
         "repose_sem": float(np.nanmax([between, fit])) if math.isfinite(between) or math.isfinite(fit) else math.nan,
@@ -83,5 +91,7 @@ def angle_of_repose(x, y, z, r, *, center=(0.0, 0.0), radius: float, bin_width: 
         "repose_sector_deg": angles.tolist(),
         "repose_r2": float(r2.mean()),
         "heap_height": float(np.nanmax(whole)),
+        "heap_crest_radius": float(mids[crest]),  # the axis (half a bin) for a cone
+        "heap_axis_height": float(whole[0][0]) if np.isfinite(whole[0][0]) else math.nan,
         "sectors_fitted": len(good),
     }

@@ -29,8 +29,9 @@ def experiment(name: str, field: str = "--experiment") -> Experiment:
 # Bumped whenever the same dumps would give other numbers or errors: a cached run read by an older
 # analysis is read again (dem/runner.py execute). 2: a heap's error counts its sectors' line fits
 # (analysis/repose.py). 3: the Hausner ratio's error from its bed's columns' own ratios (tap.py).
-# 4: a tapped bed's crystalline share (tap.py, analysis/order.py).
-ANALYSIS_VERSION = 4
+# 4: a tapped bed's crystalline share (tap.py, analysis/order.py). 5: a heap's flank is fitted
+# outward of its crest only (analysis/repose.py: a heap with a crater), its crest recorded.
+ANALYSIS_VERSION = 5
 
 
 def read_results(folder: Path, meta: dict) -> dict:
