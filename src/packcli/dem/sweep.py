@@ -107,8 +107,9 @@ def sweep_dir(case, model: str, resolution: str) -> Path:
 @dataclass(frozen=True)
 class SeedsPerPoint:
     """Seeds per point where one number for every point would waste runs or leave a cheap, noisy
-    point with one draw (the paper case's quick L heap: ~400 spheres whose angle scatters by +-2.7
-    deg over seeds, at a small part of the S heap's cost). ``at``: (experiment, mixture, seeds)
+    point with one draw (the paper case's quick L heap: 576 spheres poured, whose angle scatters
+    by ~7 deg SD over seeds and sometimes gives no heap, at seconds a run against the S heap's
+    ~40 min). ``at``: (experiment, mixture, seeds)
     triples; every other point has ``default`` (None: the resolution's)."""
 
     default: int | None = None
