@@ -127,13 +127,9 @@ def replicates_options(f):
     command as one ``replicates``: a count, None, or a SeedsPerPoint."""
     @functools.wraps(f)
     def wrapper(*args, replicates, replicates_at, **kwargs):
-        if replicates_at:
+        if replicates_at:  # checked against the case, and for a point named twice, by the library
             from .dem.sweep import SeedsPerPoint
 
-            points = [(e, m) for e, m, _ in replicates_at]
-            twice = next((p for i, p in enumerate(points) if p in points[:i]), None)
-            if twice is not None:
-                raise PackcliClickError(InputError(f"{'/'.join(twice)} is given twice", field="--replicates-at"))
             replicates = SeedsPerPoint(replicates, tuple(replicates_at))
         return f(*args, replicates=replicates, **kwargs)
 

@@ -109,8 +109,8 @@ class SeedsPerPoint:
     """Seeds per point where one number for every point would waste runs or leave a cheap, noisy
     point with one draw (the paper case's quick L heap: 576 spheres poured, whose angle scatters
     by ~7 deg SD over seeds and sometimes gives no heap, at seconds a run against the S heap's
-    ~40 min). ``at``: (experiment, mixture, seeds)
-    triples; every other point has ``default`` (None: the resolution's)."""
+    ~40 min). ``at``: (experiment, mixture, seeds) triples; every other point has ``default``
+    (None: the resolution's)."""
 
     default: int | None = None
     at: tuple = ()
@@ -130,10 +130,13 @@ def seeds_at(replicates, experiment: str, mixture: str, resolution: str) -> int:
 
 
 def check_seeds_per_point(case, replicates):
-    """Every point a SeedsPerPoint names is an experiment and a mixture of the case."""
+    """Every point a SeedsPerPoint names is an experiment and a mixture of the case, once."""
     if not isinstance(replicates, SeedsPerPoint):
         return
-    for e, m, _ in replicates.at:
+    points = [(e, m) for e, m, _ in replicates.at]
+    for i, (e, m) in enumerate(points):
+        if (e, m) in points[:i]:
+            raise InputError(f"{e}/{m} is given twice", field="--replicates-at")
         experiment(e, field="--replicates-at")
         if m not in case.mixtures:
             raise InputError(f"{m!r} is not a mixture of the case ({', '.join(case.mixtures)})",
