@@ -634,9 +634,9 @@ def unbracketed_side(evals) -> str | None:
     or with fewer than two evaluations."""
     if len(evals) < 2:
         return None
-    x_best, chi2_best = min(evals, key=lambda e: e[1])
-    above = [c for x, c in evals if x > x_best]
-    below = [c for x, c in evals if x < x_best]
+    x_best = min(evals, key=lambda e: e[1])[0]
+    above = any(x > x_best for x, _ in evals)
+    below = any(x < x_best for x, _ in evals)
     if not above and below:
         return "upper"
     if not below and above:
