@@ -70,7 +70,11 @@ def test_calibration_evals_reads_a_hand_swept_model_beside_the_calibration(tmp_p
     # that value; a model that changes anything else is refused (its runs are no evaluation)
     import shutil
 
+    import pandas as pd
+    from click.testing import CliRunner
     from conftest import DEM_CASE
+
+    from packcli.cli import main
 
     case = tmp_path / "case"
     shutil.copytree(DEM_CASE, case)
@@ -78,18 +82,12 @@ def test_calibration_evals_reads_a_hand_swept_model_beside_the_calibration(tmp_p
     (case / "models" / "coh.toml").write_text('[model]\n[effects.cohesion]\ncohesion_energy_density = 2e4\n')
     (case / "models" / "coh_roll.toml").write_text('[model]\n[effects.cohesion]\ncohesion_energy_density = 2e4\n'
                                                    '[effects.rolling_resistance]\ncoefficient = 0.1\n')
-    from click.testing import CliRunner
-
-    from packcli.cli import main
-
     swept = CliRunner().invoke(main, ["sweep", str(case), "--model", "coh", "--experiments", "fill", "--mixtures",
                                       "1:0", "--resolution", "quick", "--replicates", "2", "--quiet"])
     assert swept.exit_code == 0, swept.output
     csv = tmp_path / "evals.csv"
     res = run("calibration_evals.py", "--case", str(case), "--effect", "cohesion", "--also", "coh", "--csv", str(csv))
     assert res.returncode == 0, res.stderr
-    import pandas as pd
-
     rows = pd.read_csv(csv)
     assert sorted(rows.seed) == [1, 2] and (rows.value == 2e4).all() and (rows.source == "model coh").all()
     assert (rows.status == "finished").all() and rows.result.between(0.3, 0.74).all()  # poured PFs

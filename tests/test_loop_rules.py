@@ -26,41 +26,30 @@ def case(tmp_path):
     return load_case(d)
 
 
-def test_calibration_value_without_a_number_cannot_win(case, monkeypatch):
-    # the 0:1 angle rises with the cohesion towards the measured 27 deg, but from 2e5 J/m3 on the
-    # funnel arches (no number): fewer chi^2 terms must not make that value the answer
-    def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
-        k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
-        pred = {}
-        for exp, mixtures in plan.items():
-            for m in mixtures:
-                if exp == "repose" and k < 2e5:
-                    pred[(m, "repose_deg")] = (10.0 + 17.0 * k / 2e5, 0.5)
-                if exp == "tap":
-                    pred[(m, "tap_pf")] = (0.60, 0.005)
-        return pred, _Res()
-
-    monkeypatch.setattr(cal_mod, "predict", fake_sweep)
-    c = cal_mod.calibrate(case, "baseline", "cohesion", ["repose_deg"], bounds=(1e4, 5e5), max_evals=12)
-    assert c.fitted[0].value < 2e5
-    assert c.fitted[0].value > 1e5  # it still goes as far as the runs allow (the angle is best near 2e5)
-    assert any("counts as infeasible" in m for m in c.messages)
-
-
-def _rising_heap(k_for_measured):
+def _rising_heap(k_for_measured, arches_from=math.inf):
     """A stand-in sweep whose 0:1 angle rises with the cohesion and meets the measured 27 deg at
-    k_for_measured J/m3."""
+    k_for_measured J/m3; from arches_from on the funnel arches (no angle)."""
     def fake_sweep(c, settings, name, plan, *, resolution, jobs, replicates, timeout_s):
         k = settings.effects.get("cohesion", {}).get("cohesion_energy_density", 0.0)
         pred = {}
         for exp, mixtures in plan.items():
             for m in mixtures:
-                if exp == "repose":
+                if exp == "repose" and k < arches_from:
                     pred[(m, "repose_deg")] = (10.0 + 17.0 * k / k_for_measured, 0.5)
                 if exp == "tap":
                     pred[(m, "tap_pf")] = (0.60, 0.005)
         return pred, _Res()
     return fake_sweep
+
+
+def test_calibration_value_without_a_number_cannot_win(case, monkeypatch):
+    # the 0:1 angle rises with the cohesion towards the measured 27 deg, but from 2e5 J/m3 on the
+    # funnel arches (no number): fewer chi^2 terms must not make that value the answer
+    monkeypatch.setattr(cal_mod, "predict", _rising_heap(2e5, arches_from=2e5))
+    c = cal_mod.calibrate(case, "baseline", "cohesion", ["repose_deg"], bounds=(1e4, 5e5), max_evals=12)
+    assert c.fitted[0].value < 2e5
+    assert c.fitted[0].value > 1e5  # it still goes as far as the runs allow (the angle is best near 2e5)
+    assert any("counts as infeasible" in m for m in c.messages)
 
 
 @pytest.mark.parametrize("k_for_measured, bounds, open_side", [
