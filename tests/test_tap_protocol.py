@@ -190,3 +190,46 @@ def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(tapped):
     from packcli.dem.sweep import order_summary
 
     assert order_summary([mix]) is None
+
+
+@pytest.mark.liggghts
+def test_a_tap_left_moving_between_dumped_taps_keeps_the_runs_numbers_a_dumped_one_does_not(tapped, dem_runs,
+                                                                                             tmp_path):
+    """The paper case's adhesive 4:4 bed had one tap of 60 (not dumped) still moving at its cap, and
+    lost every number with it. The mixture's real run, recorded as if one of its taps had not come
+    to rest, under the analysis before the rule: the next sweep reads it again from its dumps
+    (LIGGGHTS does not run), and whether it gives numbers depends on whether that tap was measured."""
+    import json
+    import shutil
+
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import execute, load_status
+
+    r, st = dem_runs("tap", "1:1", **MIXED)
+    assert st.ok, st.message
+    dumped = json.loads(r.files["meta.json"])["protocol"]["dump_taps"]
+    done = st.result["taps"]
+    between = next(f"tap{t}" for t in range(1, done + 1) if t not in dumped)
+    last_dumped = f"tap{max(t for t in dumped if t <= done)}"
+
+    def recorded_unsettled(stage):
+        base = tmp_path / stage
+        shutil.copytree(st.folder, base / r.run_id)
+        old = load_status(base / r.run_id)
+        old.status, old.message, old.analysis_version = "not_settled", f"did not settle within the time cap: {stage}", 5
+        old.stages_settled.remove(stage)
+        old.stages_not_settled = [stage]
+        (base / r.run_id / "status.json").write_text(old.to_json())
+        (base / r.run_id / "result.json").unlink()
+        return execute(r, base, timeout_s=600, read_results=read_results), base / r.run_id
+
+    again, folder = recorded_unsettled(between)
+    assert again.ok and again.cached and between in again.message, again.message
+    assert again.result["tap_pf"] == st.result["tap_pf"] and again.result["bulk_pf"] == st.result["bulk_pf"]
+    kept = load_status(folder)
+    assert kept.status == "finished" and kept.stages_not_settled == [between]
+    assert kept.analysis_version == read_results.version and (folder / "result.json").exists()
+
+    measured, folder = recorded_unsettled(last_dumped)
+    assert measured.status == "not_settled" and not measured.ok and last_dumped in measured.message
+    assert not (folder / "result.json").exists()

@@ -5,8 +5,10 @@ happened (ASE's write_input / execute / read_results, pyiron's explicit status).
   that finished is not run again unless ``force``.
 * The run happens in ``.<run_id>.partial`` and is renamed into place only when ``status.json``
   is written, so a killed sweep never leaves a half-written run that looks finished.
-* Status classes: ``finished``; ``not_settled`` (the settle gate never closed within the time
-  cap: a result state, not a number); ``failed`` with a failure class — ``binary_missing``,
+* Status classes: ``finished``; ``not_settled`` (the settle gate of a stage a number is read
+  from never closed within the time cap: a result state, not a number; a stage nothing is read
+  from that did not close it, such as a tap between dumped taps, is listed in
+  ``stages_not_settled`` of a finished run); ``failed`` with a failure class — ``binary_missing``,
   ``crashed`` (non-zero exit, signal or an ``ERROR`` line), ``lost_atoms``, ``exploded`` (NaN
   or runaway kinetic energy), ``timeout`` (wall clock; the whole process group is killed),
   ``truncated_dump`` (output unreadable), ``unphysical`` (a dump or a number from it that fails a
@@ -311,6 +313,10 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     if read_results is None or st.status not in ("finished", "not_settled"):
         return st
     st.analysis_version = getattr(read_results, "version", None)
+    if st.status == "not_settled" and st.stages_not_settled and _none_measured(st.stages_not_settled, meta,
+                                                                               read_results):
+        st.status, st.message = "finished", (f"{', '.join(st.stages_not_settled)} did not come to rest within its "
+                                             "cap; the next stage went on from it (no number is read there)")
     if st.status == "not_settled":
         # an arched funnel can keep jiggling (cohesive contacts) and never close its gate: look
         # whether it is a no-flow outcome; an unsettled run never gives a number either way
@@ -333,6 +339,18 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
         st.status, st.failure, st.message = "failed", getattr(exc, "failure", "analysis_failed"), str(exc)
         st.result = getattr(exc, "result", {}) or {}
     return st
+
+
+def _none_measured(stages, meta: dict, read_results) -> bool:
+    """Whether no number is read from any of ``stages`` (read_results.stages_measured: the
+    experiment says which stages it reads)."""
+    measured = getattr(read_results, "stages_measured", None)
+    if measured is None:
+        return False
+    try:
+        return not set(stages) & set(measured(meta))
+    except (KeyError, TypeError):
+        return False
 
 
 def _link_dumps(src, dst):
@@ -397,7 +415,8 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
     final = base / rendered.run_id
     old = load_status(final)
     if not force and reused_status(old, timeout_s):
-        if old.ok and read_results is not None and old.analysis_version != getattr(read_results, "version", None):
+        if (old.status in ("finished", "not_settled") and read_results is not None
+                and old.analysis_version != getattr(read_results, "version", None)):
             old = _read_again(old, final, rendered.meta, read_results)
         old.cached = True
         old.folder = str(final)
@@ -421,8 +440,8 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
 
 
 def _read_again(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
-    """A finished run whose numbers came from another version of the analysis, read again from
-    its dumps (the deck and the dumps are the same; only what packcli makes of them changed),
+    """A finished (or unsettled) run whose numbers came from another version of the analysis,
+    read again from its dumps (the deck and the dumps are the same; only what packcli makes of them changed),
     and recorded so: its status.json and result.json rewritten, or, should the dumps fail the
     analysis now, its failure recorded and its old result removed."""
     st = collect(st, folder, meta, read_results)

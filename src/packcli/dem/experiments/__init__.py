@@ -31,7 +31,9 @@ def experiment(name: str, field: str = "--experiment") -> Experiment:
 # (analysis/repose.py). 3: the Hausner ratio's error from its bed's columns' own ratios (tap.py).
 # 4: a tapped bed's crystalline share (tap.py, analysis/order.py). 5: a heap's flank is fitted
 # outward of its crest only (analysis/repose.py: a heap with a crater), its crest recorded.
-ANALYSIS_VERSION = 5
+# 6: a run whose only unsettled stages are ones no number is read from (a tap between dumped
+# taps: Experiment.stages_measured) gives its numbers; such runs recorded as not_settled are read.
+ANALYSIS_VERSION = 6
 
 
 def read_results(folder: Path, meta: dict) -> dict:
@@ -39,7 +41,13 @@ def read_results(folder: Path, meta: dict) -> dict:
     return EXPERIMENTS[meta["experiment"]].read_results(Path(folder), meta)
 
 
+def stages_measured(meta: dict) -> list[str]:
+    """The stages of a run whose state at rest its numbers are read from."""
+    return EXPERIMENTS[meta["experiment"]].stages_measured(meta["protocol"])
+
+
 read_results.version = ANALYSIS_VERSION  # what the runner stamps on the statuses it reads
+read_results.stages_measured = stages_measured  # which unsettled stages leave a run without numbers
 
 
 __all__ = ["EXPERIMENTS", "MEASURED_BY", "Experiment", "experiment", "read_results"]

@@ -83,6 +83,12 @@ class Experiment:
         run's cap, from the pour) unless a stage's physics has a shorter time of its own."""
         return [int(max_chunks)] * len(self.stages(protocol))
 
+    def stages_measured(self, protocol: dict) -> list[str]:
+        """The stages whose state at rest a number is read from. A run is ``not_settled`` only where
+        one of these did not come to rest within its cap; another that did not (a tap that the
+        next tap goes on from) is recorded in its status, and its numbers stand."""
+        return self.stages(protocol)
+
     def expected_stages(self, protocol: dict) -> list[str]:
         """The stages a run is expected to go through (a deck that stops itself early, as the
         tap's plateau rule does, prints fewer than its caps allow): what the cost prior counts."""

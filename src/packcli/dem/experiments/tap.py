@@ -145,6 +145,14 @@ class Tap(Fill):
     def expected_stages(self, protocol):
         return self.stages(protocol)[:1 + min(int(protocol["taps"]), EXPECTED_TAPS)]
 
+    def stages_measured(self, protocol):
+        # the pour and the dumped taps are read; a tap between them that has not come to rest by its
+        # cap is tapped again as it is, as the lab's tapper (a few taps a second) never waits for
+        # rest. Measured on the paper case's adhesive 4:4 bed (adhesion_eepa 2.2e-3 J/m2): 59 of
+        # 60 taps settled in their cap, tap 58 came near rest, then a collapse in the bed kept it
+        # moving to the cap; taps 59 and 60 settled
+        return ["fill"] + [f"tap{t}" for t in protocol["dump_taps"]]
+
     def check_meta(self, meta, file):
         super().check_meta(meta, file)
         p = meta["protocol"]
