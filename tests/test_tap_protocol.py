@@ -194,7 +194,7 @@ def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(tapped):
 
 @pytest.mark.liggghts
 def test_a_tap_left_moving_between_dumped_taps_keeps_the_runs_numbers_a_dumped_one_does_not(tapped, dem_runs,
-                                                                                             tmp_path):
+                                                                                             tmp_path, runner):
     """The paper case's adhesive 4:4 bed had one tap of 60 (not dumped) still moving at its cap, and
     lost every number with it. The mixture's real run, recorded as if one of its taps had not come
     to rest, under the analysis before the rule: the next sweep reads it again from its dumps
@@ -212,8 +212,8 @@ def test_a_tap_left_moving_between_dumped_taps_keeps_the_runs_numbers_a_dumped_o
     between = next(f"tap{t}" for t in range(1, done + 1) if t not in dumped)
     last_dumped = f"tap{max(t for t in dumped if t <= done)}"
 
-    def recorded_unsettled(stage):
-        base = tmp_path / stage
+    def recorded_unsettled(stage, sweep=True):
+        base = tmp_path / (stage + ("" if sweep else "-analysed"))
         shutil.copytree(st.folder, base / r.run_id)
         old = load_status(base / r.run_id)
         old.status, old.message, old.analysis_version = "not_settled", f"did not settle within the time cap: {stage}", 5
@@ -221,6 +221,8 @@ def test_a_tap_left_moving_between_dumped_taps_keeps_the_runs_numbers_a_dumped_o
         old.stages_not_settled = [stage]
         (base / r.run_id / "status.json").write_text(old.to_json())
         (base / r.run_id / "result.json").unlink()
+        if not sweep:
+            return base / r.run_id
         return execute(r, base, timeout_s=600, read_results=read_results), base / r.run_id
 
     again, folder = recorded_unsettled(between)
@@ -233,3 +235,10 @@ def test_a_tap_left_moving_between_dumped_taps_keeps_the_runs_numbers_a_dumped_o
     measured, folder = recorded_unsettled(last_dumped)
     assert measured.status == "not_settled" and not measured.ok and last_dumped in measured.message
     assert not (folder / "result.json").exists()
+    # packcli analyse applies the same rule to the folder as recorded
+    from packcli.cli import main
+
+    res = runner.invoke(main, ["analyse", str(recorded_unsettled(between, sweep=False))])
+    assert res.exit_code == 0 and f"tap_pf: {st.result['tap_pf']:.4g}" in res.output, res.output
+    res = runner.invoke(main, ["analyse", str(recorded_unsettled(last_dumped, sweep=False))])
+    assert res.exit_code == 1 and "the run ended as not_settled" in res.stderr, res.output

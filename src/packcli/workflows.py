@@ -226,7 +226,7 @@ def run_analyse(folder):
     gives no numbers; every number read from its dumps passes the physical checks."""
     from .dem.experiments import read_results
     from .dem.run_folder import read_meta
-    from .dem.runner import load_status
+    from .dem.runner import load_status, unsettled_unread
     from .errors import CalculationFailed
 
     folder = Path(folder)
@@ -235,7 +235,8 @@ def run_analyse(folder):
     if st is None:
         raise CalculationFailed(f"{folder}: no finished run to analyse (no readable status.json: run it with "
                                 "packcli run)")
-    if st.status != "finished":
+    # recorded as not_settled before the rule that only measured stages must settle: its numbers stand
+    if st.status != "finished" and not (st.status == "not_settled" and unsettled_unread(st, meta, read_results)):
         why = f" ({st.failure}: {st.message})" if st.failure else f" ({st.message})" if st.message else ""
         raise CalculationFailed(f"{folder}: the run ended as {st.status}{why}; a run that did not finish gives "
                                 "no numbers")

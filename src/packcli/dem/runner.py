@@ -313,8 +313,7 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     if read_results is None or st.status not in ("finished", "not_settled"):
         return st
     st.analysis_version = getattr(read_results, "version", None)
-    if st.status == "not_settled" and st.stages_not_settled and _none_measured(st.stages_not_settled, meta,
-                                                                               read_results):
+    if st.status == "not_settled" and unsettled_unread(st, meta, read_results):
         st.status, st.message = "finished", (f"{', '.join(st.stages_not_settled)} did not come to rest within its "
                                              "cap; the next stage went on from it (no number is read there)")
     if st.status == "not_settled":
@@ -341,14 +340,14 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     return st
 
 
-def _none_measured(stages, meta: dict, read_results) -> bool:
-    """Whether no number is read from any of ``stages`` (read_results.stages_measured: the
-    experiment says which stages it reads)."""
+def unsettled_unread(st: RunStatus, meta: dict, read_results) -> bool:
+    """Whether a run's stages that did not come to rest are all ones no number is read from
+    (read_results.stages_measured: the experiment says which stages it reads)."""
     measured = getattr(read_results, "stages_measured", None)
-    if measured is None:
+    if measured is None or not st.stages_not_settled:
         return False
     try:
-        return not set(stages) & set(measured(meta))
+        return not set(st.stages_not_settled) & set(measured(meta))
     except (KeyError, TypeError):
         return False
 
