@@ -314,8 +314,10 @@ def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
         return st
     st.analysis_version = getattr(read_results, "version", None)
     if st.status == "not_settled" and unsettled_unread(st, meta, read_results):
-        st.status, st.message = "finished", (f"{', '.join(st.stages_not_settled)} did not come to rest within its "
-                                             "cap; the next stage went on from it (no number is read there)")
+        many = len(st.stages_not_settled) > 1
+        st.status, st.message = "finished", (f"{', '.join(st.stages_not_settled)} did not come to rest within "
+                                             f"{'their caps' if many else 'its cap'}; the next stage went on from "
+                                             f"{'each' if many else 'it'} (no number is read there)")
     if st.status == "not_settled":
         # an arched funnel can keep jiggling (cohesive contacts) and never close its gate: look
         # whether it is a no-flow outcome; an unsettled run never gives a number either way
@@ -440,8 +442,8 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
 
 def _read_again(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     """A finished (or unsettled) run whose numbers came from another version of the analysis,
-    read again from its dumps (the deck and the dumps are the same; only what packcli makes of them changed),
-    and recorded so: its status.json and result.json rewritten, or, should the dumps fail the
+    read again from its dumps (the deck and the dumps are the same; only what packcli makes of
+    them changed), and recorded so: its status.json and result.json rewritten, or, should the dumps fail the
     analysis now, its failure recorded and its old result removed."""
     st = collect(st, folder, meta, read_results)
     if not st.ok:
