@@ -443,8 +443,8 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
 def _read_again(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
     """A finished (or unsettled) run whose numbers came from another version of the analysis,
     read again from its dumps (the deck and the dumps are the same; only what packcli makes of
-    them changed), and recorded so: its status.json and result.json rewritten, or, should the dumps fail the
-    analysis now, its failure recorded and its old result removed."""
+    them changed), and recorded so: its status.json and result.json rewritten, or, should the
+    dumps fail the analysis now, its failure recorded and its old result removed."""
     st = collect(st, folder, meta, read_results)
     if not st.ok:
         (folder / RESULT_FILE).unlink(missing_ok=True)
