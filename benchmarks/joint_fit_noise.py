@@ -11,7 +11,10 @@ synthesised sigmas, which hold the truth's own scatter: over seeds one bed of th
 0.002-0.011 in PF (docs/results/bed-seed-scatter-pair.csv), one heap on the twins' 24-diameter
 plate by 2.6-3.7 deg (heap-plate-size.csv). Per method and budget of sweeps, over --draws
 draws of both noises: how often both strengths come out within 30 % of the truth's (issue #14's bar), the
-median error of each, the RMS of (fitted - true) / stated sigma, and the sweeps spent.
+median error of each, the RMS of (fitted - true) / stated sigma, how often the truth lies inside
+the fit's stated 99 % confidence region (``covered_99``: the Mahalanobis distance in log10 of the
+parameters, with the stated correlation, under chi^2 with two degrees of freedom; the surface
+method only, which states a correlation), and the sweeps spent.
 
 Methods: ``surface``, packcli calibrate's joint fit (loop/calibrate.py fit_jointly: a response
 surface through all sweeps); ``differences``, what it did before 2026-12-18: scipy's
@@ -20,7 +23,7 @@ decades, the best single sweep evaluated the answer and the Gauss-Newton sigma a
 nearest it (the points weighted by the measurements' and the runs' errors, scaled by chi^2/dof
 above one, as calibrate had it).
 
-    python benchmarks/joint_fit_noise.py [--draws 24] [--budgets 9,20] [--csv FILE]
+    python benchmarks/joint_fit_noise.py [--draws 48] [--budgets 4,9,20] [--csv FILE]
 """
 
 from __future__ import annotations
@@ -130,10 +133,24 @@ def by_differences(cal, evaluate, evals, max_evals, run_se):
     return list(x), [float(xi * (10.0**s - 10.0**-s) / 2) for xi, s in zip(x, sd)]
 
 
+def covered(values, sigmas, corr, level=0.99) -> bool:
+    """Whether TRUTH lies inside the fit's stated ``level`` confidence region: the sigmas as
+    calibrate states them (x (10^s - 10^-s) / 2 for s in log10) taken back to log10, with the
+    stated correlation."""
+    from scipy.stats import chi2
+
+    if corr is None or not np.all(np.isfinite(sigmas)):
+        return False
+    s = np.array([math.asinh(sg / v) / math.log(10) for v, sg in zip(values, sigmas)])
+    d = np.log10(np.array(values) / np.array(TRUTH))
+    cov = np.array(corr) * np.outer(s, s)
+    return float(d @ np.linalg.solve(cov, d)) < chi2.ppf(level, len(d))
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--draws", type=int, default=24)
-    ap.add_argument("--budgets", default="9,20", help="sweeps per fit, comma-separated")
+    ap.add_argument("--draws", type=int, default=48)
+    ap.add_argument("--budgets", default="4,9,20", help="sweeps per fit, comma-separated")
     ap.add_argument("--bed-noise", type=float, default=0.003)
     ap.add_argument("--heap-noise", type=float, default=1.5)
     ap.add_argument("--csv", help="write the table here")
@@ -145,14 +162,15 @@ def main():
             for draw in range(args.draws):
                 cal, evals = measured(draw), []
                 evaluate = sweep_of(draw, cal, evals, args.bed_noise, args.heap_noise)
+                corr = None
                 if method == "surface":
-                    values, sigmas, _ = fit_jointly(BOUNDS, ["k", "mu"], cal, evaluate, evals, budget, [])
+                    values, sigmas, corr = fit_jointly(BOUNDS, ["k", "mu"], cal, evaluate, evals, budget, [])
                 else:
                     values, sigmas = by_differences(cal, evaluate, evals, budget,
                                                     {"bulk_pf": args.bed_noise, "repose_deg": args.heap_noise})
                 off = [v / t - 1 for v, t in zip(values, TRUTH)]
                 z = [(v - t) / s for v, t, s in zip(values, TRUTH, sigmas)]
-                fits.append((off, z, len(evals)))
+                fits.append((off, z, len(evals), covered(values, sigmas, corr)))
             off = np.array([f[0] for f in fits])
             z = np.array([f[1] for f in fits])
             rows.append({"method": method, "budget": budget, "draws": args.draws,
@@ -161,6 +179,7 @@ def main():
                          "median_off_rolling": float(np.median(np.abs(off[:, 1]))),
                          "rms_z_cohesion": float(np.sqrt(np.nanmean(z[:, 0] ** 2))),
                          "rms_z_rolling": float(np.sqrt(np.nanmean(z[:, 1] ** 2))),
+                         "covered_99": float(np.mean([f[3] for f in fits])) if method == "surface" else math.nan,
                          "mean_sweeps": float(np.mean([f[2] for f in fits]))})
     print_and_write(pd.DataFrame(rows), args.csv, "{:.3g}",
                     f"two effects fitted jointly on noisy sweeps (bed {args.bed_noise}, heap {args.heap_noise} deg "

@@ -82,14 +82,19 @@ def shared_twin_case(tmp_path_factory, liggghts):
     Its heaps are poured on a plate of 24 diameters, not the case's 16: a heap of a few hundred
     spheres lies at half the angle of a larger one and scatters three times as much
     (benchmarks/heap_size.py, docs/results/heap-plate-size.csv: 16.0 +- 6.2 deg at 16 diameters,
-    31.8 +- 3.7 at 24, 31.5 +- 1.9 at 32), so at 16 a twin's heaps measure their own smallness."""
+    31.8 +- 3.7 at 24, 31.5 +- 1.9 at 32), so at 16 a twin's heaps measure their own smallness.
+    And its funnel's tip is 16 diameters over the plate, not the case's 8: a heap of 24 diameters
+    at 35 deg stands 8 high, so the twins' cohesive heaps grew up to an 8-diameter tip (a crest of
+    6.4 mm under 6.0) and the tip, not the powder, ended them (heap_at_funnel)."""
     import shutil
 
     d = tmp_path_factory.mktemp("twins") / "case"
     shutil.copytree(DEM_CASE, d)
     text = (d / "case.toml").read_text()
     assert text.count("plate_diameters = 16.0") == 1
-    (d / "case.toml").write_text(text.replace("plate_diameters = 16.0", "plate_diameters = 24.0"))
+    assert text.count("tip_height_diameters = 8.0") == 1
+    text = text.replace("plate_diameters = 16.0", "plate_diameters = 24.0")
+    (d / "case.toml").write_text(text.replace("tip_height_diameters = 8.0", "tip_height_diameters = 16.0"))
     (d / "models").mkdir()
     return d
 

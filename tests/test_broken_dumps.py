@@ -215,3 +215,24 @@ def test_a_crater_is_unphysical_and_a_flat_layer_is_no_heap(tmp_path, heap):
 
     st = _heap_outcome(tmp_path / "layer", heap, layer)
     assert (st.status, st.failure) == ("failed", "no_heap"), (st.failure, st.message)
+
+
+def test_a_heap_grown_up_to_the_funnel_tip_is_the_apparatus_outcome_not_an_angle(tmp_path, heap):
+    """The same heap stretched upward until its crest is half a particle under the funnel's tip:
+    the tip ended its growth, so no angle comes out (heap_at_funnel); stretched to two particles
+    under it, it is a steeper heap with an angle."""
+    def stretched(gap_diameters):
+        def edit(d, c, plate):
+            z, r = d[:, _col(c, "z")], d[:, _col(c, "radius")]
+            tip = json.loads((heap / "meta.json").read_text())["geometry"]["tip_z_m"]
+            # the one factor that puts the highest particle top exactly at the crest wanted
+            crest, up = tip - gap_diameters * 2 * r.max(), plate & (z > 0)
+            d[plate, _col(c, "z")] = z[plate] * float(np.min((crest - r[up]) / z[up]))
+            return d
+        return edit
+
+    st = _heap_outcome(tmp_path / "at_tip", heap, stretched(0.5))
+    assert (st.status, st.failure) == ("failed", "heap_at_funnel"), (st.failure, st.message)
+    assert "tip_height_diameters" in st.message and st.result["heap_height"] > 0
+    below = _heap_outcome(tmp_path / "below_tip", heap, stretched(2.0))
+    assert below.status == "finished" and 0 < below.result["repose_deg"] < 90

@@ -36,7 +36,8 @@ def twin_case(shared_twin_case):
 # cohesion explains 96 % (90-100 %), implied 6.3e4 J/m3, and is calibrated on the poured beds to
 # 6.5e4 +- 0.3e4 for 6e4; the RMS of residual/sigma falls 5.0 -> 0.45 on the calibration points
 # and 5.2 -> 0.49 on the validation's (the tap PFs 6.3 -> 0.7 points RMSE). The truth's heaps at
-# this strength do not settle within the case's 1 s cap on that plate (not_settled: no angle is
+# this strength did not settle within the case's 1 s cap on that plate, under the 8-diameter tip
+# the twins had then (not_settled: no angle is
 # measured, the validation is the tapped beds), so the truth pours none: its two heaps ran to the
 # cap for nothing, 225 of 411 s of its runs (benchmarks/suite_runs.py). On the 16-diameter
 # plate they formed, and the 0:1 heap missed by 8.5 deg after against 0.5 before (a heap of a few

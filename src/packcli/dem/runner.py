@@ -12,7 +12,8 @@ happened (ASE's write_input / execute / read_results, pyiron's explicit status).
   ``crashed`` (non-zero exit, signal or an ``ERROR`` line), ``lost_atoms``, ``exploded`` (NaN
   or runaway kinetic energy), ``timeout`` (wall clock; the whole process group is killed),
   ``truncated_dump`` (output unreadable), ``unphysical`` (a dump or a number from it that fails a
-  physical check: packcli.analysis.checks), ``no_flow`` (a funnel that arched over),
+  physical check: packcli.analysis.checks), ``no_flow`` (a funnel that arched over), ``no_heap``
+  (the powder ran off the plate or spread flat), ``heap_at_funnel`` (the heap grew up to the tip),
   ``interrupted`` (LIGGGHTS itself was sent SIGINT, SIGTERM or SIGHUP by something other than
   packcli: it writes a forced restart and quits with status 0 on SIGINT/SIGTERM; not an outcome
   of the run, so the next sweep runs it again, like a missing binary).

@@ -585,8 +585,12 @@ def fit_jointly(bounds, names, cal, evaluate, evals: list, max_evals: int, messa
                 reach = min(2 * reach, float(np.max(hi - lo)))
             c = u
     except _Budget:
+        # a surface through few noisy sweeps is sharper than the truth allows: on a stand-in of the
+        # pair twin the stated 99 % region held the truth on 46 % of 48 draws at 4 sweeps, 83 % at
+        # 9, 98 % at 20 (benchmarks/joint_fit_noise.py, docs/results/joint-fit-noise.csv)
         messages.append(f"the joint fit spent its {max_evals} sweeps before converging; the best point on its "
-                        f"surface so far is the answer (--max-evals for more)")
+                        f"surface so far is the answer, and its uncertainties are those of a surface through "
+                        f"{max_evals} sweeps, which understate the error (--max-evals for more)")
     if refused:
         messages.append(f"{refused} sweep(s) of the joint fit gave no number at some calibration point; it did not "
                         f"move there")

@@ -75,6 +75,13 @@ class NoHeap(NoFlow):
     failure = "no_heap"
 
 
+class HeapAtFunnel(NoFlow):
+    """The heap grew up to the funnel's tip: the tip, not the powder, ended its growth, so its
+    angle is the apparatus' (an outcome; a taller tip measures it)."""
+
+    failure = "heap_at_funnel"
+
+
 REPOSE_GEOMETRY = (("tip_z_m", 1e-9, 1e3), ("plate_radius_m", 1e-9, 100), ("orifice_diameter_m", 1e-9, 100),
                    ("box_xy_m", 1e-9, 1e3), ("box_z_lo_m", -1e3, 0), ("box_z_hi_m", 1e-9, 1e3))
 
@@ -206,6 +213,13 @@ def read_repose(folder: Path, meta: dict) -> dict:
         raise NoHeap("no heap on the plate: the powder ran off it or spread flat (spheres without rolling "
                      "resistance or cohesion cannot hold a heap)", result)
     check_value("angle of repose", res["repose_deg"], *REPOSE_RANGE, where)
+    # within one particle of the tip the heap's crest met the funnel (the paper case's most
+    # adhesive S heap came to 2.5 diameters of it, having risen around the orifice: README 4c)
+    if res["heap_height"] >= g["tip_z_m"] - d_max:
+        result.update(res)
+        raise HeapAtFunnel(f"the heap grew up to the funnel's tip (crest {res['heap_height'] * 1e3:.3g} mm, tip "
+                           f"{g['tip_z_m'] * 1e3:.3g} mm): its angle is the apparatus', not the powder's; a taller "
+                           "tip ([dem.repose] tip_height_diameters) measures it", result)
     result.update(res)
     return result
 
