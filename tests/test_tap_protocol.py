@@ -242,3 +242,46 @@ def test_a_tap_left_moving_between_dumped_taps_keeps_the_runs_numbers_a_dumped_o
     assert res.exit_code == 0 and f"tap_pf: {st.result['tap_pf']:.4g}" in res.output, res.output
     res = runner.invoke(main, ["analyse", str(recorded_unsettled(last_dumped, sweep=False))])
     assert res.exit_code == 1 and "the run ended as not_settled" in res.stderr, res.output
+
+
+@pytest.mark.liggghts
+def test_a_sweep_names_the_runs_whose_numbers_stand_past_a_tap_left_moving(tmp_path, runner, liggghts):
+    """A run that keeps its numbers with a tap between dumps still moving at its cap (the rule
+    above) says so in the sweep's summary and its --json, not only in its status.json: the
+    paper case's adhesive beds had such taps in three of nine runs, which the summary hid."""
+    import json
+    import shutil
+
+    from conftest import DEM_CASE
+
+    from packcli.cli import main
+    from packcli.dem.runner import load_status
+
+    case = tmp_path / "case"
+    shutil.copytree(DEM_CASE, case)
+    text = (case / "case.toml").read_text()
+    assert text.count("taps = 3\n") == 1
+    (case / "case.toml").write_text(text.replace("taps = 3\n", "taps = 12\n"))  # dumps 1-10 and 12
+    args = ["sweep", str(case), "--experiments", "tap", "--mixtures", "1:1", "--replicates", "1", "--jobs", "1",
+            "--resolution", "quick"]
+    res = runner.invoke(main, args)
+    assert res.exit_code == 0 and " note " not in res.output, res.output
+    folder, = (case / "results" / "dem" / "baseline" / "quick" / "runs").glob("tap-1-1-*")
+    assert 11 not in json.loads((folder / "meta.json").read_text())["protocol"]["dump_taps"]
+    st = load_status(folder)
+    assert st.ok and "tap11" in st.stages_settled, st.stages_settled
+    # recorded as if tap 11 had run to its cap, under the analysis before the rule
+    st.status, st.message, st.analysis_version = "not_settled", "did not settle within the time cap: tap11", 5
+    st.stages_settled.remove("tap11")
+    st.stages_not_settled = ["tap11"]
+    (folder / "status.json").write_text(st.to_json())
+    (folder / "result.json").unlink()
+    res = runner.invoke(main, args)
+    assert res.exit_code == 0, res.output
+    line = next(l for l in res.output.splitlines() if l.startswith("  note "))
+    assert folder.name in line and "tap11 did not come to rest within its cap" in line, res.output
+    assert "tap_pf" in res.output  # its numbers stand beside the note
+    res = runner.invoke(main, [*args, "--json"])
+    assert res.exit_code == 0, res.output
+    noted, = json.loads(res.output)["stages_not_settled"]
+    assert noted["run_id"] == folder.name and noted["stages"] == ["tap11"]

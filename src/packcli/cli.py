@@ -650,7 +650,9 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
     prog.close()
     if as_json:
         _dump({"folder": str(res.folder), "results": res.results.to_dict(orient="records"),
-               "failed": [{"run_id": r.run_id, "failure": r.failure, "message": r.message} for r in res.failed]})
+               "failed": [{"run_id": r.run_id, "failure": r.failure, "message": r.message} for r in res.failed],
+               "stages_not_settled": [{"run_id": r.run_id, "stages": r.stages_not_settled, "message": r.message}
+                                      for r in res.runs if r.ok and r.stages_not_settled]})
     else:
         click.echo(f"{len(res.runs)} runs ({sum(r.cached for r in res.runs)} cached), {len(res.failed)} failed; "
                    f"results in {res.folder}")
@@ -662,6 +664,9 @@ def sweep(case, experiments, mixtures, jobs, mpi, resolution, replicates, force,
                 click.echo(f"  {r.mixture:<6} {r.observable:<14} {r.value:.4f}{sem}  (n={r.n}{own})")
         for r in res.failed:
             click.echo(f"  FAILED {_status_line(r)}")
+        for r in res.runs:  # numbers kept, but a stage nobody measured ran to its cap (a tap between dumps)
+            if r.ok and r.stages_not_settled:
+                click.echo(f"  note {_status_line(r)}")
         from .dem.sweep import convergence_summary, order_summary
 
         for note in (convergence_summary(res.planned), order_summary(res.runs)):
