@@ -236,3 +236,54 @@ def test_a_heap_grown_up_to_the_funnel_tip_is_the_apparatus_outcome_not_an_angle
     assert "tip_height_diameters" in st.message and st.result["heap_height"] > 0
     below = _heap_outcome(tmp_path / "below_tip", heap, stretched(2.0))
     assert below.status == "finished" and 0 < below.result["repose_deg"] < 90
+
+
+def test_a_sphere_leaving_the_box_between_rebuilds_is_inside_and_a_run_failed_so_is_read_again(tmp_path, dem_runs):
+    """LIGGGHTS removes a sphere whose centre leaves a funnel run's box only at its next
+    neighbour-list rebuild, so a dump can hold one falling past the plate's edge just under the
+    box's floor (the paper case's S heap under a 16-L-diameter tip lost 27 min so: 2 spheres 3.8 um
+    under it). Within its radius it is inside; two radii under, outside. A run the old check failed
+    so is read again on the next sweep (the analysis, not LIGGGHTS, decided its failure) and
+    gives its heap; a run LIGGGHTS itself failed is not read again."""
+    from packcli.dem.experiments import read_results
+    from packcli.dem.runner import RunStatus, collect, execute, load_status
+
+    r, st = dem_runs("repose", "0:1", effects={"rolling_resistance": {"coefficient": 0.3}})
+    assert st.ok, st.message
+    meta = json.loads(r.files["meta.json"])
+    g = meta["geometry"]
+
+    def falling(name, depth_radii):
+        folder = tmp_path / name / r.run_id
+        shutil.copytree(st.folder, folder)
+
+        def edit(d, c):
+            x, y, z, rad = (d[:, _col(c, k)] for k in ("x", "y", "z", "radius"))
+            i = int(np.argmax(np.where(z < g["tip_z_m"], np.hypot(x, y), -1)))  # the heap's outermost sphere
+            d[i, _col(c, "x")], d[i, _col(c, "y")] = g["plate_radius_m"] + rad[i], 0.0
+            d[i, _col(c, "z")] = g["box_z_lo_m"] - depth_radii * rad[i]
+            return d
+
+        _edit_frames(folder / "heap.dump", edit)
+        return folder
+
+    inside = collect(RunStatus("x", "finished"), falling("half", 0.5), meta, read_results)
+    assert inside.ok and abs(inside.result["repose_deg"] - st.result["repose_deg"]) < 1.0, inside.message
+    out = collect(RunStatus("x", "finished"), falling("two", 2.0), meta, read_results)
+    assert (out.status, out.failure) == ("failed", "unphysical") and "outside the container" in out.message
+
+    def recorded(name, failure, version):
+        folder = falling(name, 0.5)
+        old = load_status(folder)
+        old.status, old.failure, old.message, old.result = "failed", failure, "as recorded", {}
+        old.analysis_version = version
+        (folder / "status.json").write_text(old.to_json())
+        (folder / "result.json").unlink()
+        return execute(r, folder.parent, timeout_s=600, read_results=read_results), folder
+
+    again, folder = recorded("reread", "unphysical", read_results.version - 1)
+    assert again.ok and again.cached and again.failure is None, (again.failure, again.message)
+    assert again.result["repose_deg"] == pytest.approx(inside.result["repose_deg"])
+    assert load_status(folder).ok and (folder / "result.json").exists()
+    crashed, folder = recorded("crashed", "crashed", None)  # LIGGGHTS's own failure: it stands
+    assert (crashed.status, crashed.failure) == ("failed", "crashed") and not (folder / "result.json").exists()

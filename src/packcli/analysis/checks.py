@@ -77,7 +77,7 @@ def check_inside(x, y, z, r, *, kind: str, half_width: float, floor: float, top:
     """Every sphere inside its container: a cylinder of radius ``half_width`` about the z axis or
     a square cell of half side ``half_width`` (periodic: centres wrap into it), above ``floor``
     and below ``top``, each allowed to press WALL_TOLERANCE radii into a wall; or (``box``) the
-    simulation box of a funnel run, centres inside it."""
+    simulation box of a funnel run, centres inside it or within their radius beyond it."""
     x, y, z, r = (np.asarray(a, float) for a in (x, y, z, r))
     slack = WALL_TOLERANCE * r
     if kind == "cylinder":
@@ -88,8 +88,13 @@ def check_inside(x, y, z, r, *, kind: str, half_width: float, floor: float, top:
         # decks' `neighbor`) beyond a side: found in frictionless runs, 2 of 2,227 at 1e-7 m out
         beyond = half_width + r
         out_side = (np.abs(x) > beyond) | (np.abs(y) > beyond)
-    else:  # the box of a funnel run: LIGGGHTS removes a particle whose centre leaves it
-        out_side = (np.abs(x) > half_width) | (np.abs(y) > half_width) | (z < floor) | (z > top)
+    else:  # the box of a funnel run: LIGGGHTS removes a particle whose centre leaves it, but only
+        # when it rebuilds the neighbour lists, as it maps a periodic one back: a centre may be up
+        # to half the skin (within its radius) beyond the box (found: a sphere falling past the
+        # plate's edge 3.8 um under the floor at the dump of a 33,000-sphere S heap)
+        beyond = r
+        out_side = ((np.abs(x) > half_width + beyond) | (np.abs(y) > half_width + beyond) | (z < floor - beyond)
+                    | (z > top + beyond))
         slack = np.inf
     out = out_side | (z - r < floor - slack) | (z + r > top + slack)
     if out.any():

@@ -417,9 +417,9 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
     final = base / rendered.run_id
     old = load_status(final)
     if not force and reused_status(old, timeout_s):
-        if (old.status in ("finished", "not_settled") and read_results is not None
-                and old.analysis_version != getattr(read_results, "version", None)):
-            old = _read_again(old, final, rendered.meta, read_results)
+        if (read_results is not None and old.analysis_version != getattr(read_results, "version", None)
+                and (old.status in ("finished", "not_settled") or decided_by_analysis(old))):
+            old = _read_again(as_run_ended(old), final, rendered.meta, read_results)
         old.cached = True
         old.folder = str(final)
         return old
@@ -441,11 +441,31 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
     return _finish(st, partial, final)
 
 
+def decided_by_analysis(st: RunStatus) -> bool:
+    """Whether a failed run's failure came from reading its dumps (a check, no flow, no heap), not
+    from LIGGGHTS: collect stamps the analysis version only on runs LIGGGHTS ended by itself."""
+    return st.status == "failed" and st.analysis_version is not None
+
+
+def as_run_ended(st: RunStatus) -> RunStatus:
+    """A run's status as LIGGGHTS left it, before any analysis: a failure the analysis decided is
+    taken back (the stages' record says whether it ended finished or not_settled)."""
+    if not decided_by_analysis(st):
+        return st
+    if st.stages_not_settled:
+        st.status, st.message = "not_settled", f"did not settle within the time cap: {', '.join(st.stages_not_settled)}"
+    else:
+        st.status, st.message = "finished", ""
+    st.failure, st.result = None, {}
+    return st
+
+
 def _read_again(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
-    """A finished (or unsettled) run whose numbers came from another version of the analysis,
-    read again from its dumps (the deck and the dumps are the same; only what packcli makes of
-    them changed), and recorded so: its status.json and result.json rewritten, or, should the
-    dumps fail the analysis now, its failure recorded and its old result removed."""
+    """A finished (or unsettled, or failed by the analysis) run whose numbers came from another
+    version of the analysis, read again from its dumps (the deck and the dumps are the same; only
+    what packcli makes of them changed), and recorded so: its status.json and result.json
+    rewritten, or, should the dumps fail the analysis now, its failure recorded and its old
+    result removed."""
     st = collect(st, folder, meta, read_results)
     if not st.ok:
         (folder / RESULT_FILE).unlink(missing_ok=True)

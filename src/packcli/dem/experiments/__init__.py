@@ -33,7 +33,9 @@ def experiment(name: str, field: str = "--experiment") -> Experiment:
 # outward of its crest only (analysis/repose.py: a heap with a crater), its crest recorded.
 # 6: a run whose only unsettled stages are ones no number is read from (a tap between dumped
 # taps: Experiment.stages_measured) gives its numbers; such runs recorded as not_settled are read.
-ANALYSIS_VERSION = 6
+# 7: a funnel run's sphere may be within its radius beyond the box (LIGGGHTS removes it at the next
+# neighbour-list rebuild: analysis/checks.py); runs the analysis failed are read again too.
+ANALYSIS_VERSION = 7
 
 
 def read_results(folder: Path, meta: dict) -> dict:
