@@ -17,8 +17,8 @@ from packcli.cli import main
 from conftest import DEM_CASE, liggghts_pids_in, one_line_error
 
 
-def _render(runner, out, experiment="fill", mixture="1:0"):
-    res = runner.invoke(main, ["render", str(DEM_CASE), "--experiment", experiment, "--mixture", mixture,
+def _render(runner, out, experiment="fill", mixture="1:0", case=DEM_CASE):
+    res = runner.invoke(main, ["render", str(case), "--experiment", experiment, "--mixture", mixture,
                                "--resolution", "quick", "-o", str(out)])
     assert res.exit_code == 0, res.stderr
     return out
@@ -126,7 +126,14 @@ def _ignore_sigint():
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_stopped_run_leaves_no_status_and_no_liggghts(runner, tmp_path, liggghts, sig):
-    folder = _render(runner, tmp_path / "r", "tap", "1:0")
+    # a bed tapped 20 times, not the case's 3: LIGGGHTS runs ~6 s, not ~1.5, so a poll descheduled
+    # on a loaded machine still finds it running (with 3 taps it once found it as it ended)
+    case = tmp_path / "case"
+    shutil.copytree(DEM_CASE, case)
+    text = (case / "case.toml").read_text()
+    assert text.count("taps = 3\n") == 1
+    (case / "case.toml").write_text(text.replace("taps = 3\n", "taps = 20\n"))
+    folder = _render(runner, tmp_path / "r", "tap", "1:0", case=case)
     assert runner.invoke(main, ["run", str(folder), "--quiet"]).exit_code == 0  # a finished run to force over
     p = subprocess.Popen([sys.executable, "-m", "packcli.cli", "run", str(folder), "--force", "--quiet"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_ignore_sigint)
