@@ -179,8 +179,12 @@ def classify(stdout: str, returncode: int | None, explode_limit: float) -> tuple
         return "failed", "crashed", NO_END_MESSAGE
     if _MARK.search(stdout) and any(m.group(1) == "not_settled" for m in _MARK.finditer(stdout)):
         stages = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "not_settled"]
-        return "not_settled", None, f"did not settle within the time cap: {', '.join(stages)}"
+        return "not_settled", None, not_settled_message(stages)
     return "finished", None, ""
+
+
+def not_settled_message(stages) -> str:
+    return f"did not settle within the time cap: {', '.join(stages)}"
 
 
 def _kill_orphan(partial: Path):
@@ -453,7 +457,7 @@ def as_run_ended(st: RunStatus) -> RunStatus:
     if not decided_by_analysis(st):
         return st
     if st.stages_not_settled:
-        st.status, st.message = "not_settled", f"did not settle within the time cap: {', '.join(st.stages_not_settled)}"
+        st.status, st.message = "not_settled", not_settled_message(st.stages_not_settled)
     else:
         st.status, st.message = "finished", ""
     st.failure, st.result = None, {}
