@@ -73,6 +73,20 @@ def liggghts():
     return True
 
 
+def dem_case_copy(dst: Path, edits: dict) -> Path:
+    """A copy of the small DEM case at ``dst`` with each ``old: new`` line of its case.toml
+    replaced, each old text found exactly once (so a test fails loudly when the case changes)."""
+    import shutil
+
+    shutil.copytree(DEM_CASE, dst)
+    text = (dst / "case.toml").read_text()
+    for old, new in edits.items():
+        assert text.count(old) == 1, old
+        text = text.replace(old, new)
+    (dst / "case.toml").write_text(text)
+    return dst
+
+
 @pytest.fixture(scope="session")
 def shared_twin_case(tmp_path_factory, liggghts):
     """One copy of the small DEM case for every twin test (tests/test_twins.py,
@@ -86,15 +100,9 @@ def shared_twin_case(tmp_path_factory, liggghts):
     And its funnel's tip is 16 diameters over the plate, not the case's 8: a heap of 24 diameters
     at 35 deg stands 8 high, so the twins' cohesive heaps grew up to an 8-diameter tip (a crest of
     6.4 mm under 6.0) and the tip, not the powder, ended them (heap_at_funnel)."""
-    import shutil
-
-    d = tmp_path_factory.mktemp("twins") / "case"
-    shutil.copytree(DEM_CASE, d)
-    text = (d / "case.toml").read_text()
-    assert text.count("plate_diameters = 16.0") == 1
-    assert text.count("tip_height_diameters = 8.0") == 1
-    text = text.replace("plate_diameters = 16.0", "plate_diameters = 24.0")
-    (d / "case.toml").write_text(text.replace("tip_height_diameters = 8.0", "tip_height_diameters = 16.0"))
+    d = dem_case_copy(tmp_path_factory.mktemp("twins") / "case",
+                      {"plate_diameters = 16.0": "plate_diameters = 24.0",
+                       "tip_height_diameters = 8.0": "tip_height_diameters = 16.0"})
     (d / "models").mkdir()
     return d
 

@@ -14,7 +14,7 @@ import pytest
 
 from packcli.cli import main
 
-from conftest import DEM_CASE, liggghts_pids_in, one_line_error
+from conftest import DEM_CASE, dem_case_copy, liggghts_pids_in, one_line_error
 
 
 def _render(runner, out, experiment="fill", mixture="1:0", case=DEM_CASE):
@@ -128,11 +128,7 @@ def _ignore_sigint():
 def test_a_stopped_run_leaves_no_status_and_no_liggghts(runner, tmp_path, liggghts, sig):
     # a bed tapped 20 times, not the case's 3: LIGGGHTS runs ~6 s, not ~1.5, so a poll descheduled
     # on a loaded machine still finds it running (with 3 taps it once found it as it ended)
-    case = tmp_path / "case"
-    shutil.copytree(DEM_CASE, case)
-    text = (case / "case.toml").read_text()
-    assert text.count("taps = 3\n") == 1
-    (case / "case.toml").write_text(text.replace("taps = 3\n", "taps = 20\n"))
+    case = dem_case_copy(tmp_path / "case", {"taps = 3\n": "taps = 20\n"})
     folder = _render(runner, tmp_path / "r", "tap", "1:0", case=case)
     assert runner.invoke(main, ["run", str(folder), "--quiet"]).exit_code == 0  # a finished run to force over
     p = subprocess.Popen([sys.executable, "-m", "packcli.cli", "run", str(folder), "--force", "--quiet"],

@@ -250,18 +250,13 @@ def test_a_sweep_names_the_runs_whose_numbers_stand_past_a_tap_left_moving(tmp_p
     above) says so in the sweep's summary and its --json, not only in its status.json: the
     paper case's adhesive beds had such taps in three of nine runs, which the summary hid."""
     import json
-    import shutil
 
-    from conftest import DEM_CASE
+    from conftest import dem_case_copy
 
     from packcli.cli import main
     from packcli.dem.runner import load_status
 
-    case = tmp_path / "case"
-    shutil.copytree(DEM_CASE, case)
-    text = (case / "case.toml").read_text()
-    assert text.count("taps = 3\n") == 1
-    (case / "case.toml").write_text(text.replace("taps = 3\n", "taps = 12\n"))  # dumps 1-10 and 12
+    case = dem_case_copy(tmp_path / "case", {"taps = 3\n": "taps = 12\n"})  # dumps 1-10 and 12
     args = ["sweep", str(case), "--experiments", "tap", "--mixtures", "1:1", "--replicates", "1", "--jobs", "1",
             "--resolution", "quick"]
     res = runner.invoke(main, args)
