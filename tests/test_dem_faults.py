@@ -43,6 +43,25 @@ def test_runaway_energy_is_an_explosion(tmp_path, monkeypatch, rendered):
     assert st.failure == "exploded"
 
 
+def test_a_run_gaining_energy_is_killed_when_it_passes_the_budget_not_at_its_cap(tmp_path, monkeypatch, dem_case):
+    """The 1:7 bed of docs/results/paper-3g-adhesion-beds.csv gained energy tap after tap for five
+    taps (23 min) under the old limit; the runner now stops a run at the chunk whose kinetic
+    energy is more than the powder can have (energy_budget) and calls it exploded."""
+    from packcli.dem.energy_budget import energy_budget_of_meta
+
+    rendered = render(build_setup(dem_case, "1:1", "tap", resolution="quick"), "fake")
+    budget = energy_budget_of_meta(rendered.meta)
+    assert budget.per_tap_j > 0
+    under, over = 0.5 * budget.limit("tap3"), 1.5 * budget.limit("tap3")
+    monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, f'echo "PACKCLI chunk tap3 100 {under:.6g} 10 0"; sleep 1; '
+                                                  f'echo "PACKCLI chunk tap3 200 {over:.6g} 10 0"; sleep 300'))
+    t0 = time.monotonic()
+    st = execute(rendered, tmp_path / "runs", timeout_s=120)
+    assert time.monotonic() - t0 < 30
+    assert st.failure == "exploded" and "tap3" in st.message and "step 200" in st.message
+    assert "can have (its potential energy as inserted plus what 3 taps put in)" in st.message
+
+
 def test_hang_is_killed_with_its_children(tmp_path, monkeypatch, rendered):
     marker = tmp_path / "child.pid"
     monkeypatch.setenv("PACKCLI_LIGGGHTS", _fake(tmp_path, f"sleep 300 & echo $! > {marker}; wait"))

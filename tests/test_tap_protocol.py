@@ -193,6 +193,33 @@ def test_the_default_tap_compacts_a_mixture_rather_than_un_mixing_it(tapped):
 
 
 @pytest.mark.liggghts
+def test_a_real_tapped_bed_never_has_more_energy_than_it_was_given(tapped):
+    """Conservation, on the two real tapped beds: at no chunk of the pour or of 40-100 taps is the
+    translational kinetic energy more than the powder's potential energy as inserted plus the
+    taps' ½ M v² (packcli.dem.energy_budget; over 2,180 recorded runs of the paper case it peaked
+    at 21 % of it, in the pour); and the bound is not vacuous: the pour reaches a tenth of it."""
+    import json
+    from pathlib import Path
+
+    from packcli.dem.energy_budget import energy_budget_of_meta
+    from packcli.dem.runner import chunk_energies
+
+    for st in tapped.values():
+        folder = Path(st.folder)
+        budget = energy_budget_of_meta(json.loads((folder / "meta.json").read_text()))
+        chunks = [(stage, ke) for stage, _, ke in chunk_energies((folder / "stdout.txt").read_text())]
+        assert {stage for stage, _ in chunks} >= {"fill", "tap1", f"tap{st.result['taps']}"}
+        assert max(ke / budget.limit(stage) for stage, ke in chunks) < 1.0
+        assert 0.1 < max(ke for stage, ke in chunks if stage == "fill") / budget.limit("fill")
+        # each tap's first chunk holds less than the tap's ½ M v² (what a tap's compaction releases
+        # in one chunk is far less; measured: at most 8 % of it is left after the chunk)
+        firsts = {}
+        for stage, ke in chunks:
+            firsts.setdefault(stage, ke)
+        assert all(ke < budget.per_tap_j for stage, ke in firsts.items() if stage != "fill")
+
+
+@pytest.mark.liggghts
 def test_a_tap_left_moving_between_dumped_taps_keeps_the_runs_numbers_a_dumped_one_does_not(tapped, dem_runs,
                                                                                              tmp_path, runner):
     """The paper case's adhesive 4:4 bed had one tap of 60 (not dumped) still moving at its cap, and

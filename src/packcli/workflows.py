@@ -201,7 +201,8 @@ def run_rendered(folder, *, timeout_s=RUN_TIMEOUT_S, mpi=None, force=False, on_p
     from .dem.experiments import read_results
     from .dem.profile import Profile
     from .dem.run_folder import STATUS_FILE, check_inputs, clear_outputs, read_meta
-    from .dem.runner import collect, explode_limit_of, load_status, run_in_folder
+    from .dem.energy_budget import energy_budget_of_meta
+    from .dem.runner import collect, load_status, run_in_folder
     from .fileio import write_text
 
     folder = Path(folder)
@@ -213,8 +214,7 @@ def run_rendered(folder, *, timeout_s=RUN_TIMEOUT_S, mpi=None, force=False, on_p
     check_inputs(folder, meta, allow_edited=allow_edited)
     clear_outputs(folder)
     profile = Profile.from_env(mpi if mpi is not None else meta["mpi"])
-    limit = explode_limit_of(meta["geometry"], meta["estimated_particles"], meta["mean_particle_mass"])
-    st = run_in_folder(folder, meta["run_id"], profile=profile, timeout_s=timeout_s, explode_limit=limit,
+    st = run_in_folder(folder, meta["run_id"], profile=profile, timeout_s=timeout_s, budget=energy_budget_of_meta(meta),
                        on_progress=on_progress)
     st = collect(st, folder, meta, read_results)
     write_text(folder / STATUS_FILE, st.to_json())

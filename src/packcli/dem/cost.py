@@ -44,6 +44,7 @@ from ..errors import PackcliError
 from ..fileio import CONFIG_CAP, dumps, read_regular, write_text
 from .profile import Profile
 from .render import render
+from .energy_budget import NO_BUDGET
 from .runner import run_in_folder
 from .setup import build_setup
 
@@ -316,7 +317,7 @@ def measure_probe(profile: Profile, version: str) -> Probe:
         for name, content in rendered.files.items():
             (folder / name).write_bytes(content)
         st = run_in_folder(folder, rendered.run_id, profile=profile, timeout_s=PROBE_TIMEOUT_S,
-                           explode_limit=math.inf)
+                           budget=NO_BUDGET)
     if st.failure or st.loop_time_s <= 0 or st.particle_steps <= 0:
         raise ProbeFailed(f"the speed probe did not run: {st.failure or 'no loop time'} {st.message}".strip())
     return Probe(st.particle_steps / st.loop_time_s, max(0.0, st.wall_time_s - st.loop_time_s),

@@ -10,7 +10,7 @@ happened (ASE's write_input / execute / read_results, pyiron's explicit status).
   from that did not close it, such as a tap between dumped taps, is listed in
   ``stages_not_settled`` of a finished run); ``failed`` with a failure class — ``binary_missing``,
   ``crashed`` (non-zero exit, signal or an ``ERROR`` line), ``lost_atoms``, ``exploded`` (NaN
-  or runaway kinetic energy), ``timeout`` (wall clock; the whole process group is killed),
+  or a kinetic energy the powder cannot have: energy_budget; the run is killed at that chunk), ``timeout`` (wall clock; the whole process group is killed),
   ``truncated_dump`` (output unreadable), ``unphysical`` (a dump or a number from it that fails a
   physical check: packcli.analysis.checks), ``no_flow`` (a funnel that arched over), ``no_heap``
   (the powder ran off the plate or spread flat), ``heap_at_funnel`` (the heap grew up to the tip),
@@ -33,11 +33,11 @@ import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..constants import GRAVITY
 from ..errors import InputError, PackcliError, ReadError, SetupError
 from ..fileio import CONFIG_CAP, dumps, read_regular, write_text
 from . import RUN_TIMEOUT_S
 from .deck_check import check_deck
+from .energy_budget import EnergyBudget, energy_budget_of_meta
 from .profile import Profile
 from .run_folder import INPUT_CAP, PID_FILE, RESULT_FILE, STATUS_FILE
 
@@ -148,21 +148,15 @@ def _tail(text: str, n: int = 25) -> list[str]:
     return text.splitlines()[-n:]
 
 
-def classify(stdout: str, returncode: int | None, explode_limit: float) -> tuple[str, str | None, str]:
+def classify(stdout: str, returncode: int | None, budget: EnergyBudget) -> tuple[str, str | None, str]:
     """(status, failure, message) from what LIGGGHTS printed and its exit code."""
     err = re.search(r"^ERROR.*$", stdout, re.M)
     if err and "Lost atoms" in err.group(0):
         return "failed", "lost_atoms", err.group(0)
     for m in _CHUNK.finditer(stdout):
-        ke = m.group(3).lower()
-        if "nan" in ke or "inf" in ke:
-            return "failed", "exploded", f"kinetic energy {m.group(3)} in stage {m.group(1)} at step {m.group(2)}"
-        try:
-            if float(ke) > explode_limit:
-                return "failed", "exploded", (f"kinetic energy {float(ke):.3g} J in stage {m.group(1)} exceeds "
-                                              f"{explode_limit:.3g} J (more than the bed's potential energy)")
-        except ValueError:
-            pass
+        runaway = chunk_runaway(m, budget)
+        if runaway:
+            return "failed", "exploded", runaway
     if re.search(r"^\s*\d+\s+\d+\s+(-?nan|inf)", stdout, re.M | re.I):
         return "failed", "exploded", "NaN in the thermo output"
     if returncode is None:  # packcli's own limit: its SIGTERM is caught by LIGGGHTS as any other
@@ -181,6 +175,20 @@ def classify(stdout: str, returncode: int | None, explode_limit: float) -> tuple
         stages = [m.group(2) for m in _MARK.finditer(stdout) if m.group(1) == "not_settled"]
         return "not_settled", None, not_settled_message(stages)
     return "finished", None, ""
+
+
+def chunk_runaway(m: re.Match, budget: EnergyBudget) -> str | None:
+    """Why a PACKCLI chunk line's kinetic energy is no physical one (NaN, inf, or more than the
+    powder can have by then: energy_budget), or None."""
+    ke = m.group(3).lower()
+    if "nan" in ke or "inf" in ke:
+        return f"kinetic energy {m.group(3)} in stage {m.group(1)} at step {m.group(2)}"
+    try:
+        value = float(ke)
+    except ValueError:
+        return None
+    excess = budget.excess(m.group(1), value)
+    return f"{excess} (step {m.group(2)})" if excess else None
 
 
 def not_settled_message(stages) -> str:
@@ -222,9 +230,10 @@ class Interrupted(PackcliError):
     written, its .partial folder stays, and the next sweep redoes it from scratch."""
 
 
-def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: float, explode_limit: float,
+def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: float, budget: EnergyBudget,
                   on_progress=None, cancel=None) -> RunStatus:
-    """Run ``in.deck`` in ``folder`` (which already holds every input file) and classify."""
+    """Run ``in.deck`` in ``folder`` (which already holds every input file) and classify. A run
+    whose kinetic energy leaves ``budget`` is killed then, not at its cap: it is exploded."""
     folder = Path(folder)
     if not (isinstance(timeout_s, (int, float)) and math.isfinite(timeout_s) and timeout_s > 0):
         raise InputError(f"must be a positive number of seconds (got {timeout_s!r})", field="--timeout")
@@ -265,8 +274,14 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
                 if cancel is not None and cancel.is_set():
                     _kill_group(proc)
                     raise Interrupted(f"{run_id}: interrupted")
-                if on_progress is not None:
-                    seen = _report_progress(out_path, seen, run_id, on_progress)
+                chunks, seen = _new_chunks(out_path, seen)
+                for m in chunks:
+                    if on_progress is not None:
+                        on_progress(run_id, m.group(1), int(m.group(2)), _energy(m.group(3)))
+                if any(chunk_runaway(m, budget) for m in chunks):
+                    _kill_group(proc)  # classify names the chunk; the rest of its cap would be wasted
+                    rc = None
+                    break
         except BaseException:
             _kill_group(proc)  # Ctrl-C or a killed sweep: never leave LIGGGHTS running
             raise
@@ -275,7 +290,7 @@ def run_in_folder(folder: Path, run_id: str, *, profile: Profile, timeout_s: flo
         raise Interrupted(f"{run_id}: interrupted")
     stdout = out_path.read_text(errors="replace")
     st.returncode = rc
-    st.status, st.failure, st.message = classify(stdout, rc, explode_limit)
+    st.status, st.failure, st.message = classify(stdout, rc, budget)
     if st.failure == "timeout":
         st.message = (f"killed after {timeout_s:g} s of wall-clock time (the whole process group); "
                       "a longer --timeout runs it again")
@@ -307,9 +322,15 @@ def work_done(stdout: str) -> tuple[int, float, float]:
 def stage_chunks(stdout: str) -> dict:
     """How many settle chunks each stage ran (the settle gate prints one line per chunk)."""
     out: dict = {}
-    for m in _CHUNK.finditer(stdout):
-        out[m.group(1)] = out.get(m.group(1), 0) + 1
+    for stage, _, _ in chunk_energies(stdout):
+        out[stage] = out.get(stage, 0) + 1
     return out
+
+
+def chunk_energies(stdout: str) -> list[tuple[str, int, float]]:
+    """(stage, step, translational kinetic energy in J) of every settle chunk LIGGGHTS printed
+    (NaN where it printed no number)."""
+    return [(m.group(1), int(m.group(2)), _energy(m.group(3))) for m in _CHUNK.finditer(stdout)]
 
 
 def collect(st: RunStatus, folder: Path, meta: dict, read_results) -> RunStatus:
@@ -414,7 +435,7 @@ def adopt_finished(rendered, runs_dir: Path, sources) -> bool:
 
 
 def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: float = RUN_TIMEOUT_S,
-            force: bool = False, read_results=None, on_progress=None, explode_limit: float | None = None,
+            force: bool = False, read_results=None, on_progress=None,
             cancel=None) -> RunStatus:
     """Run ``rendered`` (a RenderedRun) under ``base`` and return its status (cached if done)."""
     base = Path(base)
@@ -437,9 +458,8 @@ def execute(rendered, base: Path, *, profile: Profile | None = None, timeout_s: 
     partial.mkdir(parents=True)
     for name, content in rendered.files.items():
         (partial / name).write_bytes(content)
-    if explode_limit is None:
-        explode_limit = _explode_limit(rendered.setup)
-    st = run_in_folder(partial, rendered.run_id, profile=profile, timeout_s=timeout_s, explode_limit=explode_limit,
+    st = run_in_folder(partial, rendered.run_id, profile=profile, timeout_s=timeout_s,
+                       budget=energy_budget_of_meta(rendered.meta),
                        on_progress=on_progress, cancel=cancel)
     st = collect(st, partial, rendered.meta, read_results)
     return _finish(st, partial, final)
@@ -486,32 +506,21 @@ def _finish(st: RunStatus, partial: Path, final: Path) -> RunStatus:
     return st
 
 
-def _explode_limit(setup) -> float:
-    return explode_limit_of(setup.geometry, setup.estimated_particles, setup.mean_particle_mass)
-
-
-def explode_limit_of(geometry: dict, particles: int, mean_mass: float) -> float:
-    """Kinetic energy no granular bed here can reach: 100 x the potential energy of all its
-    particles lifted through the whole box height."""
-    height = geometry.get("box_z_hi_m", 0.0) - geometry.get("box_z_lo_m", 0.0) or 1.0
-    return 100.0 * max(particles, 1) * 3 * mean_mass * GRAVITY * height
-
-
-def _report_progress(out_path: Path, seen: int, run_id: str, on_progress) -> int:
+def _new_chunks(out_path: Path, seen: int) -> tuple[list, int]:
+    """The PACKCLI chunk lines LIGGGHTS wrote past byte ``seen`` (whole lines only), and the new
+    offset."""
     try:
         with open(out_path, "rb") as fh:
             fh.seek(seen)
             chunk = fh.read()
     except OSError:
-        return seen
-    # only whole lines
+        return [], seen
     cut = chunk.rfind(b"\n") + 1
-    text = chunk[:cut].decode(errors="replace")
-    for m in _CHUNK.finditer(text):
-        stage, step, ke = m.group(1), int(m.group(2)), m.group(3)
-        try:
-            ke_v = float(ke)
-        except ValueError:
-            ke_v = math.nan
-        on_progress(run_id, stage, step, ke_v)
-    return seen + cut
+    return list(_CHUNK.finditer(chunk[:cut].decode(errors="replace"))), seen + cut
+
+
+def _energy(text: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        return math.nan
