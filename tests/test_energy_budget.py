@@ -1,7 +1,8 @@
 """The kinetic energy a run can physically have (packcli.dem.energy_budget), on a real run that
 gained energy: the paper case's 1:7 bed of 3g rods with EEPA adhesion 2.5e-3 J/m2 (session 34,
-docs/results/paper-3g-adhesion-beds.csv). tests/data/runaway_tap holds its meta.json and the
-PACKCLI lines of its stdout for the pour and taps 55-56 (every stage's end is kept)."""
+docs/results/paper-3g-adhesion-beds.csv). tests/data/runaway_tap holds its meta.json and, in
+packcli_lines.txt, the PACKCLI lines of its stdout: every chunk of the pour and of taps 55-56, and
+every stage's end up to tap 56."""
 
 import json
 import re
@@ -18,7 +19,7 @@ DATA = Path(__file__).parent / "data" / "runaway_tap"
 
 def test_the_recorded_runaway_bed_is_exploded_in_its_56th_tap_and_not_before():
     meta = json.loads((DATA / "meta.json").read_text())
-    stdout = (DATA / "stdout.txt").read_text()
+    stdout = (DATA / "packcli_lines.txt").read_text()
     budget = energy_budget_of_meta(meta)
     status, failure, message = classify(stdout + "PACKCLI done\n", 0, budget)
     assert (status, failure) == ("failed", "exploded")
