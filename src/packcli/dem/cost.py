@@ -42,9 +42,9 @@ from pathlib import Path
 from ..constants import GRAVITY
 from ..errors import PackcliError
 from ..fileio import CONFIG_CAP, dumps, read_regular, write_text
+from .energy_budget import NO_BUDGET
 from .profile import Profile
 from .render import render
-from .energy_budget import NO_BUDGET
 from .runner import run_in_folder
 from .setup import build_setup
 

@@ -9,11 +9,11 @@ below the sum of what it was given up to then. The mass bound is the deck's inse
 (``mass_in_region``) plus one heaviest particle: insert/pack stops at the target (measured on 32
 poured beds of the paper case: 0.993-1.002 of it), and MASS_MARGIN covers the rest.
 
-The bound is rigorous, not tight: a tapped bed holds at most its own potential energy, a few per
-cent of the pour's. (A bed of the paper case that gained energy tap after tap, 3g rods with
-EEPA adhesion, 1:7, crossed it at the end of its 56th tap with 2.9e-5 J; the old limit, 100 x
-the bed lifted through the whole box, was 5.9e-3 J and never fired: docs/results/
-paper-3g-adhesion-beds.csv.)
+The bound is rigorous, not tight: a tapped bed holds at most its own potential energy, a small
+part of the pour's (6 % for the bed below). A bed of the paper case that gained energy tap after
+tap (3g's rods with EEPA adhesion, 1:7: docs/results/paper-3g-adhesion-beds.csv) crossed it late
+in its 56th tap, at 2.5e-5 J against 2.4e-5; the old limit, 100 x the bed lifted through the
+whole box, was 5.9e-3 J there and never fired.
 """
 
 from __future__ import annotations

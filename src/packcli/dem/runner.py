@@ -10,7 +10,8 @@ happened (ASE's write_input / execute / read_results, pyiron's explicit status).
   from that did not close it, such as a tap between dumped taps, is listed in
   ``stages_not_settled`` of a finished run); ``failed`` with a failure class — ``binary_missing``,
   ``crashed`` (non-zero exit, signal or an ``ERROR`` line), ``lost_atoms``, ``exploded`` (NaN
-  or a kinetic energy the powder cannot have: energy_budget; the run is killed at that chunk), ``timeout`` (wall clock; the whole process group is killed),
+  or a kinetic energy the powder cannot have: energy_budget; the run is killed at that chunk),
+  ``timeout`` (wall clock; the whole process group is killed),
   ``truncated_dump`` (output unreadable), ``unphysical`` (a dump or a number from it that fails a
   physical check: packcli.analysis.checks), ``no_flow`` (a funnel that arched over), ``no_heap``
   (the powder ran off the plate or spread flat), ``heap_at_funnel`` (the heap grew up to the tip),
