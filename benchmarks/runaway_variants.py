@@ -11,9 +11,9 @@ taps print the recorded run's lines) and changed from there on in one thing at a
 
 Properties are changed by defining their fix property/global again (LIGGGHTS replaces a fix of
 the same id and style); the contact histories carry on. Each variant runs ``--taps`` taps past
-``--from-tap`` and stops. The table: the kinetic energy at the end of each of those taps, whether
-the tap came to rest, and the largest value over the energy budget
-(packcli.dem.energy_budget). One LIGGGHTS process per variant, ``--jobs`` at a time; the replay to
+``--from-tap`` and stops. The table, the recorded run's own rows first: the kinetic energy at the
+end of each of those taps, whether the tap came to rest, and its largest value over the energy
+budget (packcli.dem.energy_budget). One LIGGGHTS process per variant, ``--jobs`` at a time; the replay to
 the 55th tap of the paper case's 1:7 bed of 3g rods with adhesion takes ~28 min of one core.
 
     python benchmarks/runaway_variants.py RUN_FOLDER --out DIR [--from-tap 55] [--taps 2]
@@ -84,18 +84,25 @@ def run(folder: Path):
                        stderr=subprocess.STDOUT, check=False)
 
 
-def table(out: Path, meta: dict, variants, from_tap: int, taps: int):
+def table(out: Path, run_folder: Path, meta: dict, variants, from_tap: int, taps: int):
+    """One row per variant and tap (the recorded run's own first): how the tap ended (settled,
+    not_settled at its cap, or stopped: the replay was stopped within it) and the kinetic energy
+    then (a stopped tap's at its last chunk), and the tap's largest kinetic energy over the
+    budget."""
     budget = energy_budget_of_meta(meta)
     rows = []
-    for v in variants:
-        text = (out / v / "stdout.txt").read_text(errors="replace")
+    sources = [("recorded", run_folder)] + [(v, out / v) for v in variants]
+    for name, folder in sources:
+        text = (folder / "stdout.txt").read_text(errors="replace")
         ends = {m.group(2): (m.group(1), float(m.group(4))) for m in _MARK.finditer(text)}
-        over = max((ke / budget.limit(stage) for stage, _, ke in chunk_energies(text)
-                    if stage.startswith("tap") and int(stage[3:]) > from_tap), default=float("nan"))
+        chunks = chunk_energies(text)
         for i in range(from_tap, from_tap + taps + 1):
-            state, ke = ends.get(f"tap{i}", ("not run", float("nan")))
-            rows.append({"variant": v, "tap": i, "end": state, "kinetic_energy_j": f"{ke:.3g}",
-                         "max_over_budget": f"{over:.3g}" if i > from_tap else ""})
+            stage = f"tap{i}"
+            mine = [ke for st, _, ke in chunks if st == stage]
+            state, ke = ends.get(stage, ("stopped" if mine else "not run", mine[-1] if mine else float("nan")))
+            over = max((k / budget.limit(stage) for k in mine), default=float("nan"))
+            rows.append({"variant": name, "tap": i, "end": state, "kinetic_energy_j": f"{ke:.3g}",
+                         "chunks": len(mine), "max_over_budget": f"{over:.3g}"})
     return rows
 
 
@@ -122,7 +129,7 @@ def main(argv=None):
             (a.out / v / "in.deck").write_text(variant_deck(deck, v, a.from_tap, a.taps))
         with ThreadPoolExecutor(a.jobs) as pool:
             list(pool.map(run, [a.out / v for v in variants]))
-    rows = table(a.out, meta, variants, a.from_tap, a.taps)
+    rows = table(a.out, a.run_folder, meta, variants, a.from_tap, a.taps)
     w = csv.DictWriter(sys.stdout, fieldnames=list(rows[0]))
     w.writeheader()
     w.writerows(rows)
