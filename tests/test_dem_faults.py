@@ -45,7 +45,7 @@ def test_runaway_energy_is_an_explosion(tmp_path, monkeypatch, rendered):
 
 def test_a_run_gaining_energy_is_killed_when_it_passes_the_budget_not_at_its_cap(tmp_path, monkeypatch, dem_case):
     """The 1:7 bed of docs/results/paper-3g-adhesion-beds.csv gained energy tap after tap for five
-    taps (23 min) under the old limit; the runner now stops a run at the chunk whose kinetic
+    taps (~17 of its 39 min) under the old limit; the runner now stops a run at the chunk whose kinetic
     energy is more than the powder can have (energy_budget) and calls it exploded."""
     from packcli.dem.energy_budget import energy_budget_of_meta
 

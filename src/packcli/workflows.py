@@ -214,8 +214,8 @@ def run_rendered(folder, *, timeout_s=RUN_TIMEOUT_S, mpi=None, force=False, on_p
     check_inputs(folder, meta, allow_edited=allow_edited)
     clear_outputs(folder)
     profile = Profile.from_env(mpi if mpi is not None else meta["mpi"])
-    st = run_in_folder(folder, meta["run_id"], profile=profile, timeout_s=timeout_s, budget=energy_budget_of_meta(meta),
-                       on_progress=on_progress)
+    st = run_in_folder(folder, meta["run_id"], profile=profile, timeout_s=timeout_s,
+                       budget=energy_budget_of_meta(meta), on_progress=on_progress)
     st = collect(st, folder, meta, read_results)
     write_text(folder / STATUS_FILE, st.to_json())
     return st
