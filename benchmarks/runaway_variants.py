@@ -25,17 +25,15 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import re
 import subprocess
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from packcli.dem.energy_budget import energy_budget_of_meta
-from packcli.dem.runner import chunk_energies
+from packcli.dem.runner import chunk_energies, stage_ends
 
 VARIANTS = ("as_run", "half_dt", "no_rolling", "no_adhesion")
-_MARK = re.compile(r"^PACKCLI (settled|not_settled) (\S+) (\d+) (\S+)", re.M)
 
 
 def _zeroed(line: str) -> str:
@@ -94,7 +92,7 @@ def table(out: Path, run_folder: Path, meta: dict, variants, from_tap: int, taps
     sources = [("recorded", run_folder)] + [(v, out / v) for v in variants]
     for name, folder in sources:
         text = (folder / "stdout.txt").read_text(errors="replace")
-        ends = {m.group(2): (m.group(1), float(m.group(4))) for m in _MARK.finditer(text)}
+        ends = stage_ends(text)
         chunks = chunk_energies(text)
         for i in range(from_tap, from_tap + taps + 1):
             stage = f"tap{i}"

@@ -5,14 +5,13 @@ packcli_lines.txt, the PACKCLI lines of its stdout: every chunk of the pour and 
 every stage's end up to tap 56."""
 
 import json
-import re
 from pathlib import Path
 
 import pytest
 
 from packcli.constants import GRAVITY
 from packcli.dem.energy_budget import EnergyBudget, energy_budget_of_meta
-from packcli.dem.runner import classify
+from packcli.dem.runner import classify, stage_ends
 
 DATA = Path(__file__).parent / "data" / "runaway_tap"
 
@@ -25,9 +24,9 @@ def test_the_recorded_runaway_bed_is_exploded_in_its_56th_tap_and_not_before():
     assert (status, failure) == ("failed", "exploded")
     assert "stage tap56" in message and "56 taps" in message
     # the pour and taps 1-55 ended at 4e-13 to 1e-11 J (tap 2 at its cap, the rest settled): far inside
-    ends = {m.group(2): float(m.group(3)) for m in
-            re.finditer(r"^PACKCLI (settled|not_settled) (\S+) \d+ (\S+)", stdout, re.M)}
-    assert len(ends) == 57 and all(ke < 1e-6 * budget.limit(stage) for stage, ke in ends.items() if stage != "tap56")
+    ends = stage_ends(stdout)
+    assert len(ends) == 57 and all(ke < 1e-6 * budget.limit(stage) for stage, (_, ke) in ends.items()
+                                   if stage != "tap56")
     # a tap gives the bed 1/2 M v^2 at its impact speed: the per-tap term is that, for the bed's mass
     v = meta["protocol"]["tap_impact_velocity"]
     m = meta["geometry"]["solid_mass_kg"]

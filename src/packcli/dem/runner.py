@@ -328,6 +328,12 @@ def stage_chunks(stdout: str) -> dict:
     return out
 
 
+def stage_ends(stdout: str) -> dict:
+    """Each settle stage's end as LIGGGHTS printed it: stage -> (``settled`` or ``not_settled``,
+    its translational kinetic energy in J then; NaN where it printed no number)."""
+    return {m.group(2): (m.group(1), _energy(m.group(4))) for m in _MARK.finditer(stdout)}
+
+
 def chunk_energies(stdout: str) -> list[tuple[str, int, float]]:
     """(stage, step, translational kinetic energy in J) of every settle chunk LIGGGHTS printed
     (NaN where it printed no number)."""
